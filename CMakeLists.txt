@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.18)
+project(anyrig VERSION 0.1.0 LANGUAGES C CXX)  # C is needed by FindHDF5
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+option(ANYRIG_WITH_TORCH "Build the LibTorch parts (text encoder, models, training)" ON)
+option(ANYRIG_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+
+# Where the shared data folder lives (tests that read the real corpus skip without it).
+set(ANYRIG_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "Folder holding data/")
+add_compile_definitions(
+  ANYRIG_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  ANYRIG_SHARED_DIR="${ANYRIG_SHARED_DIR}")
+
+# Every library is one top-level folder; `#include "skeleton/bvh.h"` style paths.
+add_subdirectory(skeleton)
+if(ANYRIG_WITH_TORCH)
+  find_package(Torch REQUIRED)
+  find_package(HDF5 REQUIRED COMPONENTS C CXX)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(SentencePiece REQUIRED IMPORTED_TARGET sentencepiece)
+  foreach(dir text tokenizer generator train)
+    if(EXISTS "${CMAKE_SOURCE_DIR}/${dir}/CMakeLists.txt")
+      add_subdirectory(${dir})
+    endif()
+  endforeach()
+endif()
+if(EXISTS "${CMAKE_SOURCE_DIR}/render/CMakeLists.txt")
+  add_subdirectory(render)
+endif()
+add_subdirectory(app)
+if(EXISTS "${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt")
+  add_subdirectory(bench)
+endif()
+
+if(ANYRIG_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,11 @@
+# The `anyrig` program. Each cmd_*.cc registers its own subcommand (see app/command.h).
+file(GLOB APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+add_executable(anyrig ${APP_SOURCES})
+target_link_libraries(anyrig PRIVATE anyrig_skeleton)
+foreach(lib anyrig_text anyrig_render anyrig_tokenizer anyrig_generator anyrig_train)
+  if(TARGET ${lib})
+    target_link_libraries(anyrig PRIVATE ${lib})
+    string(TOUPPER ${lib} upper)
+    target_compile_definitions(anyrig PRIVATE HAVE_${upper}=1)
+  endif()
+endforeach()

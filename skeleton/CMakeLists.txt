@@ -1,0 +1,6 @@
+# skeleton: BVH, kinematics, canonical form, features, describer. Eigen + yaml-cpp only:
+# this library must never link LibTorch.
+file(GLOB SKELETON_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+add_library(anyrig_skeleton STATIC ${SKELETON_SOURCES})
+target_include_directories(anyrig_skeleton PUBLIC "${CMAKE_SOURCE_DIR}")
+target_link_libraries(anyrig_skeleton PUBLIC Eigen3::Eigen yaml-cpp)

@@ -1,0 +1,53 @@
+// BVH reading and writing for any hierarchy (see DESIGN.md section 2 for the format facts).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "skeleton/skeleton.h"
+#include "skeleton/status.h"
+
+namespace anyrig {
+
+struct BvhReadOptions {
+  // Joints beyond this are an error (guards against hostile files; real rigs have < 1000).
+  int max_joints = 4096;
+  // Hierarchy nesting beyond this is an error (parsing is iterative; this bounds memory).
+  int max_depth = 1024;
+  // Frames read beyond this are an error (a 64-frame window model needs far less).
+  long max_frames = 2'000'000;
+  // When false, only the hierarchy is read (motion stays empty); for `--rig` files.
+  bool read_motion = true;
+};
+
+// What a BVH file holds. `warnings` lists tolerated quirks (e.g. a Frames: count one lower
+// than the frame lines present), each naming the file and line.
+struct BvhFile {
+  Skeleton skeleton;
+  Motion motion;                       // num_frames may be 0: a rig without motion
+  std::vector<std::string> warnings;
+};
+
+Result<BvhFile> ReadBvhFile(const std::string& path, const BvhReadOptions& options = {});
+// `name` is used in error messages in place of a path.
+Result<BvhFile> ReadBvhString(const std::string& text, const std::string& name,
+                              const BvhReadOptions& options = {});
+
+struct BvhWriteOptions {
+  // Keep the source layout exactly (names, channel lists, OFFSETs). When false, write the
+  // portable layout: unique names, position channels only where translation is animated
+  // (with a zero OFFSET there), which Blender and three.js read alike.
+  bool keep_layout = true;
+  // Rotation order for every joint, e.g. "ZYX"; empty keeps each joint's own order.
+  std::string euler_order;
+  int precision = 6;  // significant digits
+};
+
+// Writes to a temporary file next to `path` and renames it, so a failure never leaves a
+// half-written file.
+Status WriteBvhFile(const std::string& path, const Skeleton& skeleton, const Motion& motion,
+                    const BvhWriteOptions& options = {});
+std::string WriteBvhString(const Skeleton& skeleton, const Motion& motion,
+                           const BvhWriteOptions& options = {});
+
+}  // namespace anyrig
