@@ -1,3 +1,8 @@
+# app/render: stick-figure renderer and HTML viewer, a library of the program's own.
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/render/CMakeLists.txt")
+  add_subdirectory(render)
+endif()
+
 # The `anyrig` program. Each cmd_*.cc registers its own subcommand (see app/command.h).
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
 add_executable(anyrig ${APP_SOURCES})
