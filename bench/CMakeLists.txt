@@ -1,0 +1,18 @@
+# Benchmarks (not tests): each bench/<name>.cc is one program printing a table.
+# Names ending in _torch also link LibTorch (and the text encoder when it is built).
+file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+foreach(src ${BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  if(name MATCHES "_torch$" AND NOT ANYRIG_WITH_TORCH)
+    continue()
+  endif()
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE anyrig_skeleton)
+  if(name MATCHES "_torch$")
+    target_link_libraries(${name} PRIVATE torch)
+    if(TARGET anyrig_text)
+      target_link_libraries(${name} PRIVATE anyrig_text)
+      target_compile_definitions(${name} PRIVATE HAVE_ANYRIG_TEXT=1)
+    endif()
+  endif()
+endforeach()
