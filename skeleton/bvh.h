@@ -18,6 +18,8 @@ struct BvhReadOptions {
   long max_frames = 2'000'000;
   // When false, only the hierarchy is read (motion stays empty); for `--rig` files.
   bool read_motion = true;
+  // ReadBvhFile refuses larger files (0: no limit); the corpus's largest is a few MB.
+  long long max_file_bytes = 1LL << 30;
 };
 
 // What a BVH file holds. `warnings` lists tolerated quirks (e.g. a Frames: count one lower
@@ -40,7 +42,9 @@ struct BvhWriteOptions {
   bool keep_layout = true;
   // Rotation order for every joint, e.g. "ZYX"; empty keeps each joint's own order.
   std::string euler_order;
-  int precision = 6;  // significant digits
+  // Significant digits. 7 keeps world positions within 1e-6 of the rig size on the corpus;
+  // 6 loses up to 1e-5 where angles are re-wrapped into the canonical Euler range.
+  int precision = 7;
 };
 
 // Writes to a temporary file next to `path` and renames it, so a failure never leaves a
