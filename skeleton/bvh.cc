@@ -103,7 +103,15 @@ class BvhParser {
     SkipWhitespace();
     token_line_ = line_;
     const size_t start = pos_;
-    while (pos_ < text_.size() && !IsSpace(text_[pos_]) && text_[pos_] != '\n') ++pos_;
+    // Braces are tokens of their own even without spaces around them ("}}").
+    if (pos_ < text_.size() && (text_[pos_] == '{' || text_[pos_] == '}')) {
+      ++pos_;
+    } else {
+      while (pos_ < text_.size() && !IsSpace(text_[pos_]) && text_[pos_] != '\n' && text_[pos_] != '{' &&
+             text_[pos_] != '}') {
+        ++pos_;
+      }
+    }
     return text_.substr(start, pos_ - start);
   }
   // The rest of the current line, trimmed; consumes the newline.
@@ -202,6 +210,10 @@ Status BvhParser::ParseHierarchy() {
     }
     if (token.empty()) {
       if (stack.empty() && !root_done) return Error(line, "file ends before ROOT");
+      if (stack.empty()) {
+        if (!options_.read_motion) return Status::Ok();
+        return Error(line, "file ends after the hierarchy, expected MOTION");
+      }
       return Error(line, "file ends inside the hierarchy: " + std::to_string(stack.size()) +
                              " block(s) not closed, expected '}' (block opened at line " +
                              std::to_string(stack.back().line) + ")");
@@ -678,7 +690,8 @@ std::string WriteBvhString(const Skeleton& skeleton, const Motion& motion, const
   // End Sites of each joint, written after its child joints.
   std::vector<std::vector<int>> sites(num_joints);
   for (size_t e = 0; e < skeleton.end_sites.size(); ++e) sites[skeleton.end_sites[e].parent].push_back(static_cast<int>(e));
-  auto indent = [&](size_t depth) { out.append(depth, '\t'); };
+  // Indentation is capped so a pathologically deep rig does not make the text quadratic.
+  auto indent = [&](size_t depth) { out.append(std::min<size_t>(depth, 64), '\t'); };
   auto write_offset = [&](const Eigen::Vector3d& o) {
     out += "OFFSET";
     for (int i = 0; i < 3; ++i) {
