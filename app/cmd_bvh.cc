@@ -1,0 +1,389 @@
+// `anyrig bvh`: inspect, convert and describe BVH files.
+//
+//   anyrig bvh info FILE [--joints]
+//   anyrig bvh convert IN -o OUT [--fps N] [--order ZYX] [--portable] [--via-features]
+//   anyrig bvh describe FILE [-o joints.yaml]
+//
+// Exit codes: 0 ok, 1 a problem with the input (the message names file and line), 2 usage.
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "app/command.h"
+#include "skeleton/bvh.h"
+#include "skeleton/rotation.h"
+#include "skeleton/skeleton.h"
+
+namespace anyrig::app {
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitInput = 1;
+constexpr int kExitUsage = 2;
+
+// ---- A small option parser: --name VALUE, --name=VALUE, flags; anything unknown is an error.
+
+struct OptionSpec {
+  std::string name;         // "--fps"
+  std::string short_name;   // "-o" or empty
+  std::string value_name;   // "N"; empty for a flag
+  std::string help;         // one line, with the live default where there is one
+};
+
+struct ParsedArgs {
+  std::vector<std::string> positional;
+  std::map<std::string, std::string> values;  // by long name; flags map to ""
+  bool help = false;
+
+  bool Has(const std::string& name) const { return values.count(name) > 0; }
+  std::string Get(const std::string& name) const {
+    auto it = values.find(name);
+    return it == values.end() ? std::string() : it->second;
+  }
+};
+
+// Returns false (after printing the problem) on an unknown option or a missing value.
+bool ParseArgs(const std::vector<std::string>& args, size_t first, const std::vector<OptionSpec>& specs,
+               const std::string& command, ParsedArgs* out) {
+  for (size_t i = first; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (arg == "--help" || arg == "-h") {
+      out->help = true;
+      continue;
+    }
+    if (arg.size() < 2 || arg[0] != '-' || arg == "-") {
+      out->positional.push_back(arg);
+      continue;
+    }
+    if (arg == "--") {
+      for (++i; i < args.size(); ++i) out->positional.push_back(args[i]);
+      break;
+    }
+    std::string name = arg, value;
+    bool has_inline_value = false;
+    const size_t eq = arg.find('=');
+    if (arg.rfind("--", 0) == 0 && eq != std::string::npos) {
+      name = arg.substr(0, eq);
+      value = arg.substr(eq + 1);
+      has_inline_value = true;
+    }
+    const OptionSpec* spec = nullptr;
+    for (const OptionSpec& s : specs) {
+      if (s.name == name || (!s.short_name.empty() && s.short_name == name)) spec = &s;
+    }
+    if (spec == nullptr) {
+      std::cerr << "anyrig " << command << ": unknown option '" << arg << "' (see --help)\n";
+      return false;
+    }
+    if (spec->value_name.empty()) {
+      if (has_inline_value) {
+        std::cerr << "anyrig " << command << ": option " << spec->name << " takes no value\n";
+        return false;
+      }
+    } else if (!has_inline_value) {
+      if (i + 1 >= args.size()) {
+        std::cerr << "anyrig " << command << ": option " << spec->name << " needs a value " << spec->value_name
+                  << "\n";
+        return false;
+      }
+      value = args[++i];
+    }
+    out->values[spec->name] = value;
+  }
+  return true;
+}
+
+void PrintOptions(std::ostream& out, const std::vector<OptionSpec>& specs) {
+  for (const OptionSpec& s : specs) {
+    std::string left = "  " + (s.short_name.empty() ? "" : s.short_name + ", ") + s.name +
+                       (s.value_name.empty() ? "" : " " + s.value_name);
+    if (left.size() < 26) left.resize(26, ' ');
+    out << left << " " << s.help << "\n";
+  }
+  out << std::string("  -h, --help").append(26 - 12, ' ') << " show this help\n";
+}
+
+// ---- Shared helpers
+
+void PrintWarnings(const BvhFile& file) {
+  for (const std::string& w : file.warnings) std::cerr << "warning: " << w << "\n";
+}
+
+std::string ChannelList(const std::vector<Channel>& channels) {
+  std::string out;
+  for (Channel c : channels) {
+    if (!out.empty()) out += ' ';
+    out += ChannelName(c);
+  }
+  return out.empty() ? "(none)" : out;
+}
+
+// Rotation order of a joint's channels ("ZXY"), or "" when it has fewer than three.
+std::string RotationOrderName(const std::vector<Channel>& channels) {
+  std::string order;
+  for (Channel c : channels) {
+    if (!IsPositionChannel(c)) order += static_cast<char>('X' + static_cast<int>(c) % 3);
+  }
+  return order;
+}
+
+std::string FormatNumber(double v, int digits = 6) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
+  return buf;
+}
+
+// A feature that needs a part of skeleton/ that is not in the tree yet.
+int NotAvailable(const std::string& command, const std::string& what, const std::string& needs) {
+  std::cerr << "anyrig bvh " << command << ": " << what << " is not available yet (needs " << needs << ")\n";
+  return kExitInput;
+}
+
+// ---- bvh info
+
+const std::vector<OptionSpec>& InfoOptions() {
+  static const std::vector<OptionSpec> specs = {
+      {"--joints", "", "", "add one line per joint: name, parent, channels"},
+  };
+  return specs;
+}
+
+void InfoHelp(std::ostream& out) {
+  out << "usage: anyrig bvh info FILE [--joints]\n\n"
+         "Prints what a BVH file holds: joints, channels, frames, fps, duration, and the\n"
+         "tolerated quirks (as warnings on stderr).\n\noptions:\n";
+  PrintOptions(out, InfoOptions());
+}
+
+int RunInfo(const std::vector<std::string>& args) {
+  ParsedArgs parsed;
+  if (!ParseArgs(args, 2, InfoOptions(), "bvh info", &parsed)) return kExitUsage;
+  if (parsed.help) {
+    InfoHelp(std::cout);
+    return kExitOk;
+  }
+  if (parsed.positional.size() != 1) {
+    std::cerr << "anyrig bvh info: expected one FILE, got " << parsed.positional.size() << "\n\n";
+    InfoHelp(std::cerr);
+    return kExitUsage;
+  }
+  const std::string& path = parsed.positional[0];
+  Result<BvhFile> file = ReadBvhFile(path);
+  if (!file.ok()) {
+    std::cerr << "anyrig bvh info: " << file.status().message() << "\n";
+    return kExitInput;
+  }
+  PrintWarnings(*file);
+  const Skeleton& sk = file->skeleton;
+  const Motion& motion = file->motion;
+  size_t num_channels = 0, with_positions = 0;
+  std::map<std::string, int> orders;
+  for (int j = 0; j < sk.num_joints(); ++j) {
+    num_channels += sk.channels[j].size();
+    if (sk.HasPositionChannels(j)) ++with_positions;
+    ++orders[RotationOrderName(sk.channels[j])];
+  }
+  std::ostringstream out;
+  out << "file:          " << path << "\n";
+  out << "joints:        " << sk.num_joints() << " (root " << sk.names[0] << ", " << sk.end_sites.size()
+      << " End Sites)\n";
+  out << "channels:      " << num_channels << " per frame; " << with_positions
+      << " joints with position channels; rotation order";
+  for (const auto& [order, count] : orders) out << " " << (order.empty() ? "none" : order) << " x" << count;
+  out << "\n";
+  out << "frames:        " << motion.num_frames << (motion.num_frames == 0 ? " (a rig without motion)" : "")
+      << "\n";
+  out << "fps:           " << FormatNumber(motion.fps) << " (Frame Time " << FormatNumber(1.0 / motion.fps)
+      << " s)\n";
+  out << "duration:      " << FormatNumber(motion.num_frames / motion.fps, 5) << " s\n";
+  out << "height:        not available yet (needs skeleton/canonical.h)\n";
+  out << "up axis:       not available yet (needs skeleton/canonical.h)\n";
+  out << "motion root:   not available yet (needs skeleton/canonical.h)\n";
+  out << "warnings:      " << file->warnings.size() << "\n";
+  if (parsed.Has("--joints")) {
+    out << "\n";
+    for (int j = 0; j < sk.num_joints(); ++j) {
+      out << "  " << j << "  " << sk.names[j] << "  parent "
+          << (sk.parents[j] < 0 ? std::string("-") : sk.names[sk.parents[j]]) << "  channels "
+          << ChannelList(sk.channels[j]) << "\n";
+    }
+  }
+  std::cout << out.str();
+  return kExitOk;
+}
+
+// ---- bvh convert
+
+const std::vector<OptionSpec>& ConvertOptions() {
+  static const std::vector<OptionSpec> specs = {
+      {"--output", "-o", "OUT", "output BVH file (required; written atomically)"},
+      {"--fps", "", "N", "resample to N frames per second (default: keep the source fps)"},
+      {"--order", "", "ORDER", "Euler order for every joint, e.g. ZYX (default: each joint's own)"},
+      {"--portable", "", "",
+       "unique names without spaces, position channels only where translation moves\n" +
+           std::string(27, ' ') + "(default: keep the source layout)"},
+      {"--precision", "", "D",
+       "significant digits of the numbers written (default: " + std::to_string(BvhWriteOptions{}.precision) + ")"},
+      {"--via-features", "", "",
+       "pass the motion through canonical form and motion features and back\n" + std::string(27, ' ') +
+           "(checks the feature inverse on this rig)"},
+  };
+  return specs;
+}
+
+void ConvertHelp(std::ostream& out) {
+  out << "usage: anyrig bvh convert IN -o OUT [--fps N] [--order ZYX] [--portable] [--via-features]\n\n"
+         "Reads IN and writes it as OUT. By default the source layout (names, channel lists and\n"
+         "orders, OFFSETs, End Sites) is kept, so OUT re-reads to the same joint positions.\n\n"
+         "options:\n";
+  PrintOptions(out, ConvertOptions());
+}
+
+int RunConvert(const std::vector<std::string>& args) {
+  ParsedArgs parsed;
+  if (!ParseArgs(args, 2, ConvertOptions(), "bvh convert", &parsed)) return kExitUsage;
+  if (parsed.help) {
+    ConvertHelp(std::cout);
+    return kExitOk;
+  }
+  if (parsed.positional.size() != 1 || !parsed.Has("--output") || parsed.Get("--output").empty()) {
+    std::cerr << "anyrig bvh convert: expected one input file and -o OUT\n\n";
+    ConvertHelp(std::cerr);
+    return kExitUsage;
+  }
+  BvhWriteOptions write;
+  write.keep_layout = !parsed.Has("--portable");
+  if (parsed.Has("--order")) {
+    Result<EulerOrder> order = ParseEulerOrder(parsed.Get("--order"));
+    if (!order.ok()) {
+      std::cerr << "anyrig bvh convert: --order: " << order.status().message() << "\n";
+      return kExitUsage;
+    }
+    write.euler_order = EulerOrderName(*order);
+  }
+  if (parsed.Has("--precision")) {
+    const std::string text = parsed.Get("--precision");
+    char* end = nullptr;
+    const long digits = std::strtol(text.c_str(), &end, 10);
+    if (text.empty() || *end != '\0' || digits < 1 || digits > 17) {
+      std::cerr << "anyrig bvh convert: --precision must be an integer 1..17, got '" << text << "'\n";
+      return kExitUsage;
+    }
+    write.precision = static_cast<int>(digits);
+  }
+  std::optional<double> fps;
+  if (parsed.Has("--fps")) {
+    const std::string text = parsed.Get("--fps");
+    char* end = nullptr;
+    const double v = std::strtod(text.c_str(), &end);
+    if (text.empty() || *end != '\0' || !std::isfinite(v) || v <= 0.0 || v > 10000.0) {
+      std::cerr << "anyrig bvh convert: --fps must be a positive number up to 10000, got '" << text << "'\n";
+      return kExitUsage;
+    }
+    fps = v;
+  }
+  const std::string& in = parsed.positional[0];
+  const std::string out = parsed.Get("--output");
+  Result<BvhFile> file = ReadBvhFile(in);
+  if (!file.ok()) {
+    std::cerr << "anyrig bvh convert: " << file.status().message() << "\n";
+    return kExitInput;
+  }
+  PrintWarnings(*file);
+  const bool needs_motion = fps.has_value() || parsed.Has("--via-features");
+  if (needs_motion && file->motion.num_frames == 0) {
+    std::cerr << "anyrig bvh convert: " << in << ": the file has no motion (Frames: 0); "
+              << (fps ? "--fps" : "--via-features") << " needs frames\n";
+    return kExitInput;
+  }
+  Motion motion = file->motion;
+  if (parsed.Has("--via-features")) {
+    return NotAvailable("convert", "--via-features", "skeleton/canonical.h");
+  }
+  if (fps) return NotAvailable("convert", "--fps", "skeleton/resample.h");
+  const Status written = WriteBvhFile(out, file->skeleton, motion, write);
+  if (!written.ok()) {
+    std::cerr << "anyrig bvh convert: " << written.message() << "\n";
+    return kExitInput;
+  }
+  std::cerr << "wrote " << out << ": " << file->skeleton.num_joints() << " joints, " << motion.num_frames
+            << " frames at " << FormatNumber(motion.fps) << " fps\n";
+  return kExitOk;
+}
+
+// ---- bvh describe
+
+const std::vector<OptionSpec>& DescribeOptions() {
+  static const std::vector<OptionSpec> specs = {
+      {"--output", "-o", "YAML", "write the descriptions as an editable YAML file (default: print)"},
+  };
+  return specs;
+}
+
+void DescribeHelp(std::ostream& out) {
+  out << "usage: anyrig bvh describe FILE [-o joints.yaml]\n\n"
+         "Describes every joint of the rig in neutral, functional English (the text the model\n"
+         "reads as each joint's static feature). The YAML output can be edited and used as an\n"
+         "override file.\n\noptions:\n";
+  PrintOptions(out, DescribeOptions());
+}
+
+int RunDescribe(const std::vector<std::string>& args) {
+  ParsedArgs parsed;
+  if (!ParseArgs(args, 2, DescribeOptions(), "bvh describe", &parsed)) return kExitUsage;
+  if (parsed.help) {
+    DescribeHelp(std::cout);
+    return kExitOk;
+  }
+  if (parsed.positional.size() != 1) {
+    std::cerr << "anyrig bvh describe: expected one FILE, got " << parsed.positional.size() << "\n\n";
+    DescribeHelp(std::cerr);
+    return kExitUsage;
+  }
+  Result<BvhFile> file = ReadBvhFile(parsed.positional[0]);
+  if (!file.ok()) {
+    std::cerr << "anyrig bvh describe: " << file.status().message() << "\n";
+    return kExitInput;
+  }
+  PrintWarnings(*file);
+  return NotAvailable("describe", "joint description", "skeleton/describer.h and skeleton/canonical.h");
+}
+
+// ---- bvh
+
+void BvhHelp(std::ostream& out) {
+  out << "usage: anyrig bvh SUBCOMMAND [options]\n\n"
+         "subcommands:\n"
+         "  info FILE [--joints]          what a BVH file holds\n"
+         "  convert IN -o OUT [options]   rewrite a BVH file (layout, Euler order, fps)\n"
+         "  describe FILE [-o YAML]       describe every joint in English\n\n"
+         "Run 'anyrig bvh SUBCOMMAND --help' for its options.\n";
+}
+
+int RunBvh(const std::vector<std::string>& args) {
+  if (args.size() < 2) {
+    BvhHelp(std::cerr);
+    return kExitUsage;
+  }
+  const std::string& sub = args[1];
+  if (sub == "--help" || sub == "-h" || sub == "help") {
+    BvhHelp(std::cout);
+    return kExitOk;
+  }
+  if (sub == "info") return RunInfo(args);
+  if (sub == "convert") return RunConvert(args);
+  if (sub == "describe") return RunDescribe(args);
+  std::cerr << "anyrig bvh: unknown subcommand '" << sub << "'\n\n";
+  BvhHelp(std::cerr);
+  return kExitUsage;
+}
+
+const CommandRegistration kBvh{"bvh", "read, convert and describe BVH files", RunBvh};
+
+}  // namespace
+}  // namespace anyrig::app
