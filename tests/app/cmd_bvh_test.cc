@@ -1,0 +1,231 @@
+// Runs the real `anyrig` binary: exit codes, messages naming file and line, help, and that a
+// failed conversion leaves no file behind.
+#include <dirent.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "skeleton/bvh.h"
+#include "skeleton/kinematics.h"
+
+namespace anyrig {
+namespace {
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class CmdBvhTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char templ[] = "/tmp/anyrig_cmd_bvh_XXXXXX";
+    ASSERT_NE(mkdtemp(templ), nullptr);
+    dir_ = templ;
+  }
+  void TearDown() override {
+    for (const std::string& f : Files()) std::remove((dir_ + "/" + f).c_str());
+    rmdir(dir_.c_str());
+  }
+
+  // Runs `anyrig ARGS` (arguments single-quoted for the shell).
+  RunResult Run(const std::vector<std::string>& args) {
+    std::string cmd = std::string("'") + ANYRIG_BINARY + "'";
+    for (const std::string& a : args) cmd += " '" + a + "'";
+    const std::string out = dir_ + "/.stdout", err = dir_ + "/.stderr";
+    cmd += " >'" + out + "' 2>'" + err + "'";
+    const int status = std::system(cmd.c_str());
+    RunResult r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = Slurp(out);
+    r.err = Slurp(err);
+    std::remove(out.c_str());
+    std::remove(err.c_str());
+    return r;
+  }
+
+  std::string Write(const std::string& name, const std::string& text) {
+    const std::string path = dir_ + "/" + name;
+    std::ofstream(path, std::ios::binary) << text;
+    return path;
+  }
+
+  std::vector<std::string> Files() const {
+    std::vector<std::string> out;
+    DIR* d = opendir(dir_.c_str());
+    if (d == nullptr) return out;
+    while (dirent* e = readdir(d)) {
+      const std::string n = e->d_name;
+      if (n != "." && n != "..") out.push_back(n);
+    }
+    closedir(d);
+    return out;
+  }
+
+  static std::string Rig(const std::string& name) {
+    return std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/" + name;
+  }
+
+  std::string dir_;
+};
+
+const char* kSmall =
+    "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+    " JOINT Left Leg\n {\n  OFFSET 1 -5 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+    "  End Site\n  {\n   OFFSET 0 -5 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.05\n"
+    "0 10 0 0 0 0 0 0 0\n1 10 0 10 20 30 40 50 60\n";
+
+TEST_F(CmdBvhTest, HelpOnBvhAndEverySubcommand) {
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"bvh", "--help"}, {"bvh", "info", "--help"}, {"bvh", "convert", "--help"},
+        {"bvh", "describe", "-h"}}) {
+    const RunResult r = Run(args);
+    EXPECT_EQ(r.exit_code, 0) << args[1];
+    EXPECT_NE(r.out.find("usage: anyrig bvh"), std::string::npos) << r.out;
+  }
+  // Live defaults are printed.
+  EXPECT_NE(Run({"bvh", "convert", "--help"}).out.find("(default: " + std::to_string(BvhWriteOptions{}.precision) + ")"),
+            std::string::npos);
+}
+
+TEST_F(CmdBvhTest, UsageErrorsExitTwo) {
+  EXPECT_EQ(Run({"bvh"}).exit_code, 2);
+  EXPECT_EQ(Run({"bvh", "frobnicate"}).exit_code, 2);
+  const RunResult unknown = Run({"bvh", "info", Rig("fox_walk.bvh"), "--bogus"});
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_NE(unknown.err.find("unknown option '--bogus'"), std::string::npos) << unknown.err;
+  EXPECT_EQ(Run({"bvh", "info"}).exit_code, 2);
+  EXPECT_EQ(Run({"bvh", "convert", Rig("fox_walk.bvh")}).exit_code, 2);  // no -o
+  const RunResult order = Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", dir_ + "/x.bvh", "--order", "ZZX"});
+  EXPECT_EQ(order.exit_code, 2);
+  EXPECT_NE(order.err.find("repeats an axis"), std::string::npos) << order.err;
+  EXPECT_EQ(Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", dir_ + "/x.bvh", "--fps", "-3"}).exit_code, 2);
+  EXPECT_EQ(Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o"}).exit_code, 2);
+  EXPECT_TRUE(Files().empty());
+}
+
+TEST_F(CmdBvhTest, InfoOnEveryExampleRig) {
+  for (const char* rig : {"fox_walk.bvh", "human_accad_walk.bvh", "human_bandai_walk.bvh", "human_cmu_walk.bvh",
+                          "snake_walk.bvh", "spider_walk.bvh", "trex_walk.bvh"}) {
+    const RunResult r = Run({"bvh", "info", Rig(rig)});
+    ASSERT_EQ(r.exit_code, 0) << rig << ": " << r.err;
+    Result<BvhFile> f = ReadBvhFile(Rig(rig));
+    ASSERT_TRUE(f.ok());
+    EXPECT_NE(r.out.find("joints:        " + std::to_string(f->skeleton.num_joints()) + " "), std::string::npos)
+        << r.out;
+    EXPECT_NE(r.out.find("frames:        " + std::to_string(f->motion.num_frames)), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("height:"), std::string::npos);
+    EXPECT_NE(r.out.find("up axis:"), std::string::npos);
+    EXPECT_NE(r.out.find("motion root:"), std::string::npos);
+  }
+}
+
+TEST_F(CmdBvhTest, InfoJointsListsEveryJoint) {
+  const std::string path = Write("small.bvh", kSmall);
+  const RunResult r = Run({"bvh", "info", path, "--joints"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("Left Leg  parent Hips  channels Zrotation Xrotation Yrotation"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("fps:           20"), std::string::npos) << r.out;
+}
+
+TEST_F(CmdBvhTest, BadFilesNameFileAndLineAndExitOne) {
+  std::string bad = kSmall;
+  bad.replace(bad.find("1 10 0 10 20 30 40 50 60"), 24, "1 10 0 10 20 30 40 50");
+  const std::string path = Write("bad.bvh", bad);
+  for (const char* sub : {"info", "describe"}) {
+    const RunResult r = Run({"bvh", sub, path});
+    EXPECT_EQ(r.exit_code, 1) << sub;
+    EXPECT_NE(r.err.find(path + ":20: frame 1 has 8 numbers, expected 9"), std::string::npos) << r.err;
+  }
+  const RunResult missing = Run({"bvh", "info", dir_ + "/none.bvh"});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find(dir_ + "/none.bvh: cannot open"), std::string::npos) << missing.err;
+  const std::string binary = Write("binary.bvh", std::string("\0\1\2\3HIERARCHY", 13));
+  const RunResult b = Run({"bvh", "info", binary});
+  EXPECT_EQ(b.exit_code, 1);
+  EXPECT_NE(b.err.find(binary + ":1: binary data"), std::string::npos) << b.err;
+}
+
+TEST_F(CmdBvhTest, FailedConvertLeavesNoOutput) {
+  std::string bad = kSmall;
+  bad.replace(bad.find("Frame Time: 0.05"), 16, "Frame Time: 0");
+  const std::string in = Write("bad.bvh", bad);
+  const RunResult r = Run({"bvh", "convert", in, "-o", dir_ + "/out.bvh"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find(in + ":18: Frame Time must be a positive number"), std::string::npos) << r.err;
+  // Unwritable destination: the message names it, nothing is left behind.
+  const RunResult w = Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", dir_ + "/no/such/dir/out.bvh"});
+  EXPECT_EQ(w.exit_code, 1);
+  EXPECT_NE(w.err.find(dir_ + "/no/such/dir/out.bvh"), std::string::npos) << w.err;
+  EXPECT_EQ(Files(), std::vector<std::string>{"bad.bvh"});
+}
+
+TEST_F(CmdBvhTest, ConvertKeepsLayoutAndPositions) {
+  const std::string out = dir_ + "/cmu.bvh";
+  const RunResult r = Run({"bvh", "convert", Rig("human_cmu_walk.bvh"), "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Result<BvhFile> a = ReadBvhFile(Rig("human_cmu_walk.bvh")), b = ReadBvhFile(out);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->skeleton.names, b->skeleton.names);
+  EXPECT_EQ(a->skeleton.channels, b->skeleton.channels);
+  const WorldMotion wa = ForwardKinematics(a->skeleton, a->motion), wb = ForwardKinematics(b->skeleton, b->motion);
+  ASSERT_EQ(wa.positions.size(), wb.positions.size());
+  double worst = 0;
+  for (size_t i = 0; i < wa.positions.size(); ++i) worst = std::max(worst, (wa.positions[i] - wb.positions[i]).norm());
+  EXPECT_LT(worst, 1e-4);
+}
+
+TEST_F(CmdBvhTest, ConvertWithOrderAndPortable) {
+  const std::string in = Write("small.bvh", kSmall), out = dir_ + "/p.bvh";
+  const RunResult r = Run({"bvh", "convert", in, "-o", out, "--order", "zyx", "--portable"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Result<BvhFile> b = ReadBvhFile(out);
+  ASSERT_TRUE(b.ok()) << b.status().message();
+  EXPECT_EQ(b->skeleton.names[1], "Left_Leg");
+  EXPECT_EQ(b->skeleton.channels[1],
+            (std::vector<Channel>{Channel::kZrotation, Channel::kYrotation, Channel::kXrotation}));
+  Result<BvhFile> a = ReadBvhFile(in);
+  const WorldMotion wa = ForwardKinematics(a->skeleton, a->motion), wb = ForwardKinematics(b->skeleton, b->motion);
+  for (size_t i = 0; i < wa.end_sites.size(); ++i) EXPECT_LT((wa.end_sites[i] - wb.end_sites[i]).norm(), 1e-5);
+}
+
+TEST_F(CmdBvhTest, MotionOptionsRejectARigWithoutFrames) {
+  std::string rig = kSmall;
+  rig = rig.substr(0, rig.find("Frames: 2")) + "Frames: 0\nFrame Time: 0.05\n";
+  const std::string in = Write("rig.bvh", rig);
+  const RunResult r = Run({"bvh", "convert", in, "-o", dir_ + "/out.bvh", "--fps", "30"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no motion (Frames: 0)"), std::string::npos) << r.err;
+  const RunResult info = Run({"bvh", "info", in});
+  EXPECT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.out.find("a rig without motion"), std::string::npos);
+  // Rewriting the rig itself needs no motion.
+  EXPECT_EQ(Run({"bvh", "convert", in, "-o", dir_ + "/out.bvh"}).exit_code, 0);
+}
+
+TEST_F(CmdBvhTest, WarningsGoToStderr) {
+  std::string quirk = kSmall;
+  quirk.replace(quirk.find("Frames: 2"), 9, "Frames: 1");
+  const std::string in = Write("quirk.bvh", quirk);
+  const RunResult r = Run({"bvh", "info", in});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.err.find("warning: " + in + ":17: declares 1 frames but holds 2"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace anyrig
