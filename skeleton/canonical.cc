@@ -1,0 +1,613 @@
+#include "skeleton/canonical.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cctype>
+#include <cmath>
+#include <map>
+#include <tuple>
+
+#include "skeleton/kinematics.h"
+
+namespace anyrig {
+namespace {
+
+// ---- Motion root -------------------------------------------------------------------------
+
+bool SameRotation(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  return std::min((a.coeffs() - b.coeffs()).norm(), (a.coeffs() + b.coeffs()).norm()) <= 1e-12;
+}
+
+bool IsStatic(const Motion& motion, int joint) {
+  for (int t = 1; t < motion.num_frames; ++t) {
+    const Eigen::Vector3d& p0 = motion.translation(0, joint);
+    if ((motion.translation(t, joint) - p0).norm() > 1e-9 * (1.0 + p0.norm())) return false;
+    if (!SameRotation(motion.rotation(t, joint), motion.rotation(0, joint))) return false;
+  }
+  return true;
+}
+
+// Largest offset length: the scale for "translation moves" tolerances.
+double OffsetScale(const Skeleton& skeleton) {
+  double scale = 1e-12;
+  for (const auto& o : skeleton.offsets) scale = std::max(scale, o.norm());
+  for (const auto& e : skeleton.end_sites) scale = std::max(scale, e.offset.norm());
+  return scale;
+}
+
+bool TranslationMoves(const Motion& motion, int joint, double tolerance) {
+  for (int t = 1; t < motion.num_frames; ++t) {
+    if ((motion.translation(t, joint) - motion.translation(0, joint)).norm() > tolerance) return true;
+  }
+  return false;
+}
+
+bool HasEndSite(const Skeleton& skeleton, int joint) {
+  for (const EndSite& e : skeleton.end_sites) {
+    if (e.parent == joint) return true;
+  }
+  return false;
+}
+
+// Why `joint` cannot be folded into its only child, or "" when it can.
+std::string FoldBlocker(const Skeleton& skeleton, const Motion& motion, int joint) {
+  if (skeleton.Children(joint).size() != 1) return "has several children";
+  if (HasEndSite(skeleton, joint)) return "has an End Site";
+  if (!IsStatic(motion, joint)) return "moves in this motion";
+  return "";
+}
+
+// ---- Names --------------------------------------------------------------------------------
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool ContainsAny(const std::string& lower_name, std::initializer_list<const char*> words) {
+  for (const char* w : words) {
+    if (lower_name.find(w) != std::string::npos) return true;
+  }
+  return false;
+}
+
+bool IsLegName(const std::string& name) {
+  return ContainsAny(Lower(name), {"leg", "foot", "toe", "thigh", "knee", "shin", "calf", "ankle"});
+}
+
+bool IsHeadName(const std::string& name) {
+  return ContainsAny(Lower(name), {"head", "face", "mouth", "jaw", "nose", "snout", "beak", "neck"});
+}
+
+bool IsTailName(const std::string& name) { return ContainsAny(Lower(name), {"tail", "sting"}); }
+
+// ---- Geometry of one pose -----------------------------------------------------------------
+
+// Points of a pose: joints [J] then End Sites [E], source world frame.
+struct PoseGeometry {
+  const Skeleton* skeleton = nullptr;
+  std::vector<Eigen::Vector3d> points;
+  int motion_root = 0;
+
+  const Eigen::Vector3d& joint(int j) const { return points[j]; }
+  // True for the points that belong to the canonical part (motion root and below).
+  bool InCanonicalPart(int point) const {
+    const int n = skeleton->num_joints();
+    const int owner = point < n ? point : skeleton->end_sites[point - n].parent;
+    return owner >= motion_root;
+  }
+};
+
+// Sum over side pairs of left - right.
+Eigen::Vector3d LeftVector(const PoseGeometry& g, const std::vector<std::pair<int, int>>& pairs,
+                           double* total_length) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  *total_length = 0;
+  for (const auto& [l, r] : pairs) {
+    const Eigen::Vector3d d = g.joint(l) - g.joint(r);
+    sum += d;
+    *total_length += d.norm();
+  }
+  return sum;
+}
+
+double Extent(const PoseGeometry& g) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (size_t i = 0; i < g.points.size(); ++i) {
+    if (!g.InCanonicalPart(static_cast<int>(i))) continue;
+    lo = lo.cwiseMin(g.points[i]);
+    hi = hi.cwiseMax(g.points[i]);
+  }
+  return (hi - lo).maxCoeff();
+}
+
+// Up from the legs: the signed axis (perpendicular to `left` when known) opposite to where the
+// leg tips lie as seen from the motion root. Empty when the rig has no legs or they do not
+// point clearly along one axis.
+std::optional<Eigen::Vector3d> UpFromLegs(const PoseGeometry& g,
+                                          const std::vector<std::pair<int, int>>& pairs,
+                                          const Eigen::Vector3d& left_unit) {
+  const Skeleton& s = *g.skeleton;
+  std::vector<bool> sided(s.num_joints(), false);
+  for (const auto& [l, r] : pairs) sided[l] = sided[r] = true;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int count = 0;
+  const Eigen::Vector3d root = g.joint(g.motion_root);
+  for (int j = g.motion_root; j < s.num_joints(); ++j) {
+    if (!sided[j] || !IsLegName(s.names[j])) continue;
+    bool has_leg_child = false;
+    for (int c : s.Children(j)) has_leg_child |= IsLegName(s.names[c]);
+    if (has_leg_child) continue;
+    bool has_site = false;
+    for (size_t e = 0; e < s.end_sites.size(); ++e) {
+      if (s.end_sites[e].parent != j) continue;
+      sum += g.points[s.num_joints() + e] - root;
+      ++count;
+      has_site = true;
+    }
+    if (!has_site) {
+      sum += g.joint(j) - root;
+      ++count;
+    }
+  }
+  if (count == 0) return std::nullopt;
+  if (left_unit.squaredNorm() > 0) sum -= sum.dot(left_unit) * left_unit;
+  const double extent = Extent(g);
+  if (sum.norm() / count < 0.05 * extent) return std::nullopt;
+  const Eigen::Vector3d down = sum.normalized();
+  int best = -1;
+  double best_cos = 0;
+  for (int a = 0; a < 3; ++a) {
+    if (left_unit.squaredNorm() > 0 && std::abs(left_unit[a]) > 0.7) continue;
+    if (std::abs(down[a]) > std::abs(best_cos)) {
+      best = a;
+      best_cos = down[a];
+    }
+  }
+  if (best < 0 || std::abs(best_cos) < 0.7) return std::nullopt;
+  return Eigen::Vector3d(-(best_cos > 0 ? 1.0 : -1.0) * Eigen::Vector3d::Unit(best));
+}
+
+Eigen::Vector3d Horizontal(const Eigen::Vector3d& v, const Eigen::Vector3d& up) {
+  return v - v.dot(up) * up;
+}
+
+struct Axes {
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY(), forward = Eigen::Vector3d::UnitZ();
+  std::string up_source, forward_source;
+};
+
+Axes DetectAxes(const PoseGeometry& g, const RigProfile& profile) {
+  const Skeleton& s = *g.skeleton;
+  std::vector<std::pair<int, int>> pairs;
+  for (const auto& pair : FindSidePairs(s)) {
+    if (pair.first >= g.motion_root && pair.second >= g.motion_root) pairs.push_back(pair);
+  }
+  double pair_length = 0;
+  const Eigen::Vector3d left = LeftVector(g, pairs, &pair_length);
+  // Pairs must agree on a side direction to count (a lying-down spread of limbs can cancel).
+  const bool left_known = pair_length > 0 && left.norm() > 0.2 * pair_length;
+  Axes axes;
+  if (profile.up) {
+    axes.up = *profile.up;
+    axes.up_source = "profile";
+  } else if (auto up = UpFromLegs(g, pairs, left_known ? Eigen::Vector3d(left.normalized())
+                                                      : Eigen::Vector3d::Zero())) {
+    axes.up = *up;
+    axes.up_source = "legs";
+  } else {
+    axes.up = Eigen::Vector3d::UnitY();
+    axes.up_source = "default";
+  }
+  const Eigen::Vector3d up = axes.up;
+  std::optional<Eigen::Vector3d> forward;
+  if (profile.forward) {
+    forward = Horizontal(*profile.forward, up);
+    axes.forward_source = "profile";
+  }
+  if (!forward && left_known) {
+    const Eigen::Vector3d left_h = Horizontal(left, up);
+    if (left_h.norm() > 0.2 * pair_length) {
+      forward = left_h.normalized().cross(up);
+      axes.forward_source = "sides";
+    }
+  }
+  if (!forward) {
+    Eigen::Vector3d head = Eigen::Vector3d::Zero(), tail = Eigen::Vector3d::Zero();
+    int heads = 0, tails = 0;
+    for (int j = g.motion_root; j < s.num_joints(); ++j) {
+      if (IsHeadName(s.names[j])) {
+        head += g.joint(j);
+        ++heads;
+      } else if (IsTailName(s.names[j])) {
+        tail += g.joint(j);
+        ++tails;
+      }
+    }
+    if (heads > 0) {
+      const Eigen::Vector3d back = tails > 0 ? Eigen::Vector3d(tail / tails) : g.joint(g.motion_root);
+      const Eigen::Vector3d d = Horizontal(head / heads - back, up);
+      if (d.norm() > 1e-6 * Extent(g)) {
+        forward = d;
+        axes.forward_source = "head-tail";
+      }
+    }
+  }
+  if (!forward || forward->norm() < 1e-12) {
+    forward = Horizontal(Eigen::Vector3d::UnitZ(), up);
+    if (forward->norm() < 0.5) forward = Horizontal(Eigen::Vector3d::UnitY(), up);
+    axes.forward_source = "default";
+  }
+  axes.forward = forward->normalized();
+  return axes;
+}
+
+PoseGeometry Geometry(const Skeleton& skeleton, const Pose& pose, int motion_root) {
+  PoseGeometry g;
+  g.skeleton = &skeleton;
+  g.points = PosePoints(skeleton, pose);
+  g.motion_root = motion_root;
+  return g;
+}
+
+bool PlausibleRest(const Skeleton& skeleton, const Motion& motion, int motion_root) {
+  const PoseGeometry rest = Geometry(skeleton, RestPose(skeleton), motion_root);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (size_t i = 0; i < rest.points.size(); ++i) {
+    if (!rest.InCanonicalPart(static_cast<int>(i))) continue;
+    lo = lo.cwiseMin(rest.points[i]);
+    hi = hi.cwiseMax(rest.points[i]);
+  }
+  Eigen::Vector3d extent = hi - lo;
+  std::sort(extent.data(), extent.data() + 3);
+  if (extent[2] <= 0 || extent[1] < 0.2 * extent[2]) return false;
+  const RigProfile none;
+  const auto pairs = FindSidePairs(skeleton);
+  bool has_legs = false;
+  for (const auto& [l, r] : pairs) has_legs |= IsLegName(skeleton.names[l]);
+  if (!has_legs) return true;
+  const Axes rest_axes = DetectAxes(rest, none);
+  if (rest_axes.up_source != "legs") return false;
+  if (motion.num_frames == 0) {
+    return rest_axes.up.isApprox(Eigen::Vector3d::UnitY()) ||
+           rest_axes.up.isApprox(Eigen::Vector3d::UnitZ());
+  }
+  const Axes frame_axes = DetectAxes(Geometry(skeleton, PoseAtFrame(motion, 0), motion_root), none);
+  return frame_axes.up_source != "legs" || frame_axes.up.dot(rest_axes.up) > 0.99;
+}
+
+Eigen::Quaterniond Conjugated(const Eigen::Quaterniond& c, const Eigen::Quaterniond& q) {
+  return (c * q * c.conjugate()).normalized();
+}
+
+}  // namespace
+
+Result<int> FindMotionRoot(const Skeleton& skeleton, const Motion& motion,
+                           const std::string& pinned_name) {
+  if (motion.num_frames > 0 && motion.num_joints != skeleton.num_joints()) {
+    return Status::Error("motion has " + std::to_string(motion.num_joints) +
+                         " joints, the skeleton " + std::to_string(skeleton.num_joints()));
+  }
+  if (!pinned_name.empty()) {
+    const int m = skeleton.Find(pinned_name);
+    if (m < 0) return Status::Error("motion_root '" + pinned_name + "' is not a joint of the rig");
+    for (int a = skeleton.parents[m]; a >= 0; a = skeleton.parents[a]) {
+      const std::string why = FoldBlocker(skeleton, motion, a);
+      if (!why.empty()) {
+        return Status::Error("motion_root '" + pinned_name + "': its ancestor '" +
+                             skeleton.names[a] + "' " + why + ", so it cannot be folded");
+      }
+    }
+    return m;
+  }
+  const double tolerance = 1e-6 * OffsetScale(skeleton);
+  int j = 0;
+  while (true) {
+    if (TranslationMoves(motion, j, tolerance)) return j;
+    if (!FoldBlocker(skeleton, motion, j).empty()) return 0;
+    j = skeleton.Children(j)[0];
+  }
+}
+
+std::vector<std::pair<int, int>> FindSidePairs(const Skeleton& skeleton) {
+  // Candidate (priority, key) -> joints on each side. The key is the name with the side token
+  // replaced by '\x01'; lower priority numbers are tried first.
+  std::map<std::pair<int, std::string>, std::pair<std::vector<int>, std::vector<int>>> groups;
+  for (int j = 0; j < skeleton.num_joints(); ++j) {
+    const std::string& name = skeleton.names[j];
+    const std::string lower = Lower(name);
+    for (const auto& [word, is_left] : {std::pair<const char*, bool>{"left", true}, {"right", false}}) {
+      const size_t len = std::string(word).size();
+      for (size_t i = lower.find(word); i != std::string::npos; i = lower.find(word, i + 1)) {
+        const std::string key = name.substr(0, i) + '\x01' + name.substr(i + len);
+        auto& group = groups[{0, key}];
+        (is_left ? group.first : group.second).push_back(j);
+      }
+    }
+    const int n = static_cast<int>(name.size());
+    for (int i = 0; i < n; ++i) {
+      const char c = name[i];
+      const bool is_left = c == 'L' || c == 'l';
+      if (!is_left && c != 'R' && c != 'r') continue;
+      const bool upper = std::isupper(static_cast<unsigned char>(c));
+      auto alnum = [&](int k) { return std::isalnum(static_cast<unsigned char>(name[k])) != 0; };
+      auto is_upper = [&](int k) { return std::isupper(static_cast<unsigned char>(name[k])) != 0; };
+      auto is_lower = [&](int k) { return std::islower(static_cast<unsigned char>(name[k])) != 0; };
+      const bool starts = i == 0 || !alnum(i - 1) || (upper && is_lower(i - 1));
+      const bool ends = i == n - 1 || !alnum(i + 1) || is_upper(i + 1) || i == 0;
+      if (!starts || !ends) continue;
+      // Suffix and separated tokens first (Hand_L), then camel-case and prefixes (LThumb, lhand).
+      const int priority = (i == n - 1 || !alnum(i + 1)) ? 1 : 2;
+      const std::string key = name.substr(0, i) + '\x01' + name.substr(i + 1);
+      auto& group = groups[{priority, key}];
+      (is_left ? group.first : group.second).push_back(j);
+    }
+  }
+  std::vector<std::pair<int, int>> pairs;
+  std::vector<bool> used(skeleton.num_joints(), false);
+  for (const auto& [key, sides] : groups) {
+    if (sides.first.size() != 1 || sides.second.size() != 1) continue;
+    const int l = sides.first[0], r = sides.second[0];
+    if (l == r || used[l] || used[r]) continue;
+    used[l] = used[r] = true;
+    pairs.emplace_back(l, r);
+  }
+  std::sort(pairs.begin(), pairs.end());
+  return pairs;
+}
+
+bool IsPlausibleRestPose(const Skeleton& skeleton, const Motion& motion) {
+  Result<int> m = FindMotionRoot(skeleton, motion);
+  return PlausibleRest(skeleton, motion, m.ok() ? *m : 0);
+}
+
+Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& motion,
+                                      const RigProfile& profile) {
+  Status valid = source.Validate();
+  if (!valid.ok()) return valid;
+  Result<int> motion_root = FindMotionRoot(source, motion, profile.motion_root);
+  if (!motion_root.ok()) return motion_root.status();
+  const int m = *motion_root;
+  const int n = source.num_joints();
+
+  CanonicalRig rig;
+  rig.profile_name = profile.name;
+  rig.source = source;
+  rig.motion_root = m;
+  rig.cm_per_unit = profile.cm_per_unit;
+  const Pose constant = motion.num_frames > 0 ? PoseAtFrame(motion, 0) : RestPose(source);
+  rig.folded_rotations.assign(constant.rotations.begin(), constant.rotations.begin() + m);
+  rig.folded_translations.assign(constant.translations.begin(), constant.translations.begin() + m);
+
+  // Reference pose.
+  const ReferencePoseSpec& spec = profile.reference_pose;
+  switch (spec.kind) {
+    case ReferencePoseKind::kAuto:
+      if (motion.num_frames == 0 || PlausibleRest(source, motion, m)) {
+        rig.reference = RestPose(source);
+        rig.reference_source = "rest";
+      } else {
+        rig.reference = PoseAtFrame(motion, 0);
+        rig.reference_source = "frame 0";
+      }
+      break;
+    case ReferencePoseKind::kRest:
+      rig.reference = RestPose(source);
+      rig.reference_source = "rest";
+      break;
+    case ReferencePoseKind::kFrame:
+    case ReferencePoseKind::kPinned: {
+      Result<Pose> pose = ResolvePinnedOrFramePose(spec, source, motion);
+      if (!pose.ok()) {
+        return pose.status().WithPrefix(profile.file.empty() ? profile.name : profile.file);
+      }
+      rig.reference = std::move(pose).value();
+      rig.reference_source = spec.kind == ReferencePoseKind::kFrame
+                                 ? "frame " + std::to_string(spec.frame)
+                                 : "pinned" + (spec.note.empty() ? "" : ": " + spec.note);
+      break;
+    }
+  }
+  Result<RebasedRig> rebased = RebasedRig::Create(source, rig.reference);
+  if (!rebased.ok()) return rebased.status();
+  rig.reference_world = rebased->reference_world_rotations();
+
+  // Axes and the rotation C (rows: left, up, forward).
+  const PoseGeometry geometry = Geometry(source, rig.reference, m);
+  const Axes axes = DetectAxes(geometry, profile);
+  rig.up = axes.up.normalized();
+  rig.forward = axes.forward;
+  rig.left = rig.up.cross(rig.forward).normalized();
+  rig.up_source = axes.up_source;
+  rig.forward_source = axes.forward_source;
+  rig.source_to_canonical.row(0) = rig.left.transpose();
+  rig.source_to_canonical.row(1) = rig.up.transpose();
+  rig.source_to_canonical.row(2) = rig.forward.transpose();
+
+  double lo = 1e300, hi = -1e300;
+  for (size_t i = 0; i < geometry.points.size(); ++i) {
+    if (!geometry.InCanonicalPart(static_cast<int>(i))) continue;
+    const double y = rig.up.dot(geometry.points[i]);
+    lo = std::min(lo, y);
+    hi = std::max(hi, y);
+  }
+  rig.height = hi - lo;
+  if (!(rig.height > 1e-9 * OffsetScale(source))) {
+    return Status::Error("the reference pose of rig '" + profile.name +
+                         "' has no vertical extent (height " + std::to_string(rig.height) + ")");
+  }
+
+  // Which translations are animated: position channels whose values leave the OFFSET.
+  rig.animated_translation.assign(n, false);
+  const double tolerance = 1e-6 * rig.height;
+  for (int j = m; j < n; ++j) {
+    if (j == m || !source.HasPositionChannels(j)) {
+      rig.animated_translation[j] = j == m;
+      continue;
+    }
+    bool moves = motion.num_frames == 0;
+    for (int t = 0; t < motion.num_frames && !moves; ++t) {
+      moves = (motion.translation(t, j) - source.offsets[j]).norm() > tolerance;
+    }
+    rig.animated_translation[j] = moves;
+  }
+
+  // Canonical skeleton: the re-based offsets rotated by C and divided by the height.
+  const Eigen::Matrix3d& c = rig.source_to_canonical;
+  const Skeleton& based = rebased->rebased();
+  Skeleton& out = rig.skeleton;
+  for (int j = m; j < n; ++j) {
+    out.names.push_back(source.names[j]);
+    out.parents.push_back(j == m ? -1 : source.parents[j] - m);
+    if (j == m) {
+      out.offsets.push_back(Eigen::Vector3d(0, (rig.up.dot(geometry.joint(m)) - lo) / rig.height, 0));
+    } else {
+      out.offsets.push_back(c * based.offsets[j] / rig.height);
+    }
+    std::vector<Channel> channels;
+    if (rig.animated_translation[j]) {
+      channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
+    }
+    int rotations = 0;
+    for (Channel ch : source.channels[j]) {
+      if (!IsPositionChannel(ch)) {
+        channels.push_back(ch);
+        ++rotations;
+      }
+    }
+    if (rotations != 3) {
+      channels.erase(channels.end() - rotations, channels.end());
+      channels.insert(channels.end(), {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation});
+    }
+    out.channels.push_back(channels);
+  }
+  for (size_t e = 0; e < source.end_sites.size(); ++e) {
+    if (source.end_sites[e].parent < m) continue;
+    EndSite site;
+    site.parent = source.end_sites[e].parent - m;
+    site.offset = c * based.end_sites[e].offset / rig.height;
+    out.end_sites.push_back(site);
+  }
+  Status canonical_valid = out.Validate();
+  if (!canonical_valid.ok()) return canonical_valid.WithPrefix("canonical rig");
+  return rig;
+}
+
+double EstimateGroundLevel(const CanonicalRig& rig, const Motion& source_motion) {
+  const Skeleton& s = rig.source;
+  const int m = rig.motion_root;
+  std::vector<double> lows;
+  auto lowest = [&](const std::vector<Eigen::Vector3d>& joints,
+                    const std::vector<Eigen::Vector3d>& sites) {
+    double low = 1e300;
+    for (int j = m; j < s.num_joints(); ++j) low = std::min(low, rig.up.dot(joints[j]));
+    for (size_t e = 0; e < s.end_sites.size(); ++e) {
+      if (s.end_sites[e].parent >= m) low = std::min(low, rig.up.dot(sites[e]));
+    }
+    return low;
+  };
+  if (source_motion.num_frames == 0) {
+    std::vector<Eigen::Vector3d> points = PosePoints(s, rig.reference);
+    std::vector<Eigen::Vector3d> sites(points.begin() + s.num_joints(), points.end());
+    points.resize(s.num_joints());
+    return lowest(points, sites);
+  }
+  const WorldMotion world = ForwardKinematics(s, source_motion);
+  std::vector<Eigen::Vector3d> joints(s.num_joints()), sites(s.end_sites.size());
+  for (int t = 0; t < world.num_frames; ++t) {
+    for (int j = 0; j < s.num_joints(); ++j) joints[j] = world.position(t, j);
+    for (int e = 0; e < world.num_end_sites; ++e) sites[e] = world.end_site(t, e);
+    lows.push_back(lowest(joints, sites));
+  }
+  std::sort(lows.begin(), lows.end());
+  const double index = 0.05 * (lows.size() - 1);
+  const size_t i0 = static_cast<size_t>(std::floor(index));
+  const size_t i1 = std::min(i0 + 1, lows.size() - 1);
+  return lows[i0] + (index - i0) * (lows[i1] - lows[i0]);
+}
+
+Motion ToCanonical(const CanonicalRig& rig, const Motion& source_motion, double ground_level) {
+  const Skeleton& s = rig.source;
+  const int m = rig.motion_root;
+  const int n = s.num_joints();
+  assert(source_motion.num_joints == n);
+  const Eigen::Matrix3d& c = rig.source_to_canonical;
+  const Eigen::Quaterniond qc(c);
+  const double inv_h = 1.0 / rig.height;
+  const WorldMotion world = ForwardKinematics(s, source_motion);
+
+  Motion out;
+  out.fps = source_motion.fps;
+  out.num_frames = source_motion.num_frames;
+  out.num_joints = n - m;
+  out.rotations.resize(static_cast<size_t>(out.num_frames) * out.num_joints);
+  out.translations.resize(out.rotations.size());
+  std::vector<Eigen::Quaterniond> canonical_world(out.num_joints);
+  for (int t = 0; t < out.num_frames; ++t) {
+    for (int j = m; j < n; ++j) {
+      const int k = j - m;
+      canonical_world[k] = Conjugated(qc, world.rotation(t, j) * rig.reference_world[j].conjugate());
+      if (j == m) {
+        out.rotation(t, k) = canonical_world[k];
+        out.translation(t, k) = c * (world.position(t, j) - ground_level * rig.up) * inv_h;
+      } else {
+        const int p = s.parents[j];
+        out.rotation(t, k) = (canonical_world[p - m].conjugate() * canonical_world[k]).normalized();
+        out.translation(t, k) = c * (rig.reference_world[p] * source_motion.translation(t, j)) * inv_h;
+      }
+    }
+  }
+  return out;
+}
+
+Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion,
+                     double ground_level) {
+  const Skeleton& s = rig.source;
+  const int m = rig.motion_root;
+  const int n = s.num_joints();
+  assert(canonical_motion.num_joints == n - m);
+  const Eigen::Matrix3d& c = rig.source_to_canonical;
+  const Eigen::Quaterniond qc(c);
+  const Eigen::Quaterniond qc_inv = qc.conjugate();
+
+  Motion out;
+  out.fps = canonical_motion.fps;
+  out.num_frames = canonical_motion.num_frames;
+  out.num_joints = n;
+  out.rotations.resize(static_cast<size_t>(out.num_frames) * n);
+  out.translations.resize(out.rotations.size());
+  // The folded ancestors' constant world transform.
+  Eigen::Quaterniond ancestor_rotation = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d ancestor_position = Eigen::Vector3d::Zero();
+  for (int a = 0; a < m; ++a) {
+    ancestor_position += ancestor_rotation * rig.folded_translations[a];
+    ancestor_rotation = (ancestor_rotation * rig.folded_rotations[a]).normalized();
+  }
+  std::vector<Eigen::Quaterniond> canonical_world(n - m), world(n);
+  for (int t = 0; t < out.num_frames; ++t) {
+    for (int a = 0; a < m; ++a) {
+      out.rotation(t, a) = rig.folded_rotations[a];
+      out.translation(t, a) = rig.folded_translations[a];
+    }
+    for (int j = m; j < n; ++j) {
+      const int k = j - m;
+      const Eigen::Quaterniond& local = canonical_motion.rotation(t, k);
+      canonical_world[k] = k == 0 ? local : canonical_world[s.parents[j] - m] * local;
+      world[j] = (qc_inv * canonical_world[k] * qc * rig.reference_world[j]).normalized();
+      if (j == m) {
+        const Eigen::Vector3d position =
+            c.transpose() * canonical_motion.translation(t, k) * rig.height + ground_level * rig.up;
+        out.rotation(t, j) = (ancestor_rotation.conjugate() * world[j]).normalized();
+        out.translation(t, j) = ancestor_rotation.conjugate() * (position - ancestor_position);
+      } else {
+        const int p = s.parents[j];
+        out.rotation(t, j) = (world[p].conjugate() * world[j]).normalized();
+        out.translation(t, j) = rig.reference_world[p].conjugate() *
+                                (c.transpose() * canonical_motion.translation(t, k)) * rig.height;
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace anyrig

@@ -1,0 +1,95 @@
+// Canonical form for learning (DESIGN.md section 2): Y up, reference pose facing +Z, left = +X,
+// lengths divided by the rig height, ground at y = 0, static ancestors of the motion root
+// folded away, and the reference pose as the rest pose (all-identity rotations).
+//
+//   Result<CanonicalRig> rig = MakeCanonicalRig(bvh.skeleton, bvh.motion, profile);
+//   double ground = EstimateGroundLevel(*rig, bvh.motion);
+//   Motion canonical = ToCanonical(*rig, bvh.motion, ground);     // on rig->skeleton
+//   Motion back = FromCanonical(*rig, canonical, ground);         // on bvh.skeleton, exact
+//
+// With source world transforms (Q_j, P_j), reference-pose world rotations R_j, the rotation C
+// that takes the source axes to the canonical ones, height h and ground level g (along up):
+//   canonical world rotation  C Q_j R_j^-1 C^-1      canonical world position  C (P_j - g up) / h
+// which is exact and invertible frame by frame.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "skeleton/rest_pose.h"
+#include "skeleton/rig_profile.h"
+#include "skeleton/skeleton.h"
+#include "skeleton/status.h"
+
+namespace anyrig {
+
+struct CanonicalRig {
+  std::string profile_name;
+  Skeleton source;     // the rig as handed in
+  Skeleton skeleton;   // canonical rig: joint k is source joint motion_root + k
+
+  // Source index of the motion root (canonical joint 0). Source joints [0, motion_root) are
+  // static single-child ancestors, folded away; their constant local transforms are here so
+  // FromCanonical can put them back.
+  int motion_root = 0;
+  std::vector<Eigen::Quaterniond> folded_rotations;  // [motion_root]
+  std::vector<Eigen::Vector3d> folded_translations;  // [motion_root]
+
+  Pose reference;                // source reference pose [J]
+  std::string reference_source;  // "rest", "frame 0", "pinned: <note>"
+  std::vector<Eigen::Quaterniond> reference_world;  // R_j, source world frame [J]
+
+  // Source-frame unit axes of the reference pose (right-handed: forward = left x up).
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY();
+  Eigen::Vector3d forward = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d left = Eigen::Vector3d::UnitX();
+  std::string up_source;       // "profile", "legs", "default"
+  std::string forward_source;  // "profile", "sides", "head-tail", "default"
+  Eigen::Matrix3d source_to_canonical = Eigen::Matrix3d::Identity();  // C
+
+  double height = 1.0;  // source units: vertical extent of the reference pose, End Sites included
+  std::optional<double> cm_per_unit;
+  // Joints (source indices) whose local translation is carried as animated (position channels
+  // in the canonical skeleton).
+  std::vector<bool> animated_translation;  // [J]
+};
+
+// The motion root of `skeleton` in `motion`: walking down from joint 0 through joints that are
+// static (constant rotation and translation in every frame), have one child joint and no End
+// Site, the first joint whose translation moves; joint 0 when the walk ends before one. With
+// `pinned_name` set, that joint, checked to be reachable through such static ancestors.
+Result<int> FindMotionRoot(const Skeleton& skeleton, const Motion& motion,
+                           const std::string& pinned_name = "");
+
+// Pairs (left, right) of joints whose names differ only by a side token: Left/Right anywhere,
+// or a separate L/R (Hand_L, CC_Base_L_Thigh, LThumb, lShldr, lhand/rhand).
+std::vector<std::pair<int, int>> FindSidePairs(const Skeleton& skeleton);
+
+// True when the BVH rest pose looks like a real pose of the rig: its bounding box is not
+// degenerate and, where the rig has legs, they point down along the same axis as in frame 0
+// of `motion` (or along +Y/+Z when there is no motion). Bandai (bones along X), Quaternius
+// (bones along Y) and the CC3 rig fail; the CMU and Daz T-poses pass.
+bool IsPlausibleRestPose(const Skeleton& skeleton, const Motion& motion);
+
+// `motion` may have no frames (a rig file): then static means "as in the rest pose".
+Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& motion,
+                                      const RigProfile& profile);
+
+// Ground level of a clip, source units along rig.up: the 5th percentile over frames of the
+// lowest joint or End Site of the canonical part of the rig (robust to a few frames that dip
+// through the floor or leave it). Empty motion: the reference pose's lowest point.
+double EstimateGroundLevel(const CanonicalRig& rig, const Motion& source_motion);
+
+// Source motion -> canonical motion (on rig.skeleton). `ground_level` as from
+// EstimateGroundLevel, or known; it maps to y = 0.
+Motion ToCanonical(const CanonicalRig& rig, const Motion& source_motion, double ground_level);
+// Canonical motion -> source motion (on rig.source), the exact inverse of ToCanonical.
+Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion,
+                     double ground_level);
+
+}  // namespace anyrig
