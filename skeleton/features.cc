@@ -22,14 +22,15 @@ Eigen::Vector3d ToFacing(double c, double s, const Eigen::Vector3d& v) {
   return Eigen::Vector3d(c * v.x() - s * v.z(), v.y(), s * v.x() + c * v.z());
 }
 
+// First two columns of the rotation matrix of unit quaternion q (what QuaternionTo6D gives).
 void Write6D(const Eigen::Quaterniond& q, double* out) {
-  const Eigen::Matrix3d r = q.toRotationMatrix();
-  out[0] = r(0, 0);
-  out[1] = r(1, 0);
-  out[2] = r(2, 0);
-  out[3] = r(0, 1);
-  out[4] = r(1, 1);
-  out[5] = r(2, 1);
+  const double w = q.w(), x = q.x(), y = q.y(), z = q.z();
+  out[0] = 1.0 - 2.0 * (y * y + z * z);
+  out[1] = 2.0 * (x * y + w * z);
+  out[2] = 2.0 * (x * z - w * y);
+  out[3] = 2.0 * (x * y - w * z);
+  out[4] = 1.0 - 2.0 * (x * x + z * z);
+  out[5] = 2.0 * (y * z + w * x);
 }
 
 Eigen::Quaterniond Read6D(const double* in) {
@@ -110,6 +111,7 @@ Status FeatureExtractor::Extract(const Skeleton& skeleton, const Motion& motion,
   if (frames == 0) return Status::Ok();
   world_rotation_.resize(joints);
   world_position_.resize(2 * static_cast<size_t>(joints));
+  local_rotation_.resize(2 * static_cast<size_t>(joints));
 
   const double contact_height = options_.contact_height * options_.height;
   const double contact_speed = options_.contact_speed * options_.height;
@@ -121,16 +123,20 @@ Status FeatureExtractor::Extract(const Skeleton& skeleton, const Motion& motion,
     Eigen::Vector3d* position = world_position_.data() + static_cast<size_t>(t & 1) * joints;
     const Eigen::Vector3d* previous_position =
         world_position_.data() + static_cast<size_t>((t + 1) & 1) * joints;
-    const Eigen::Quaterniond* local_rotation = motion.rotations.data() + static_cast<size_t>(t) * joints;
+    Eigen::Quaterniond* local_rotation = local_rotation_.data() + static_cast<size_t>(t & 1) * joints;
+    const Eigen::Quaterniond* previous_rotation =
+        local_rotation_.data() + static_cast<size_t>((t + 1) & 1) * joints;
+    const Eigen::Quaterniond* source_rotation = motion.rotations.data() + static_cast<size_t>(t) * joints;
     const Eigen::Vector3d* local_translation = motion.translations.data() + static_cast<size_t>(t) * joints;
 
     // Forward kinematics of this frame.
-    world_rotation_[0] = local_rotation[0].normalized();
+    for (int j = 0; j < joints; ++j) local_rotation[j] = source_rotation[j].normalized();
+    world_rotation_[0] = local_rotation[0];
     position[0] = local_translation[0];
     for (int j = 1; j < joints; ++j) {
       const int p = parents[j];
       position[j] = position[p] + world_rotation_[p] * local_translation[j];
-      world_rotation_[j] = world_rotation_[p] * local_rotation[j].normalized();
+      world_rotation_[j] = world_rotation_[p] * local_rotation[j];
     }
 
     const double heading = FrameHeading(world_rotation_[0]);
@@ -140,9 +146,9 @@ Status FeatureExtractor::Extract(const Skeleton& skeleton, const Motion& motion,
     for (int j = 0; j < joints; ++j) {
       double* f = out->at(t, j);
       if (j == 0) {
-        Write6D(YawQuaternion(-heading) * world_rotation_[0], f + kFeatureQ);
+        Write6D((YawQuaternion(-heading) * world_rotation_[0]).normalized(), f + kFeatureQ);
       } else {
-        Write6D(local_rotation[j].normalized(), f + kFeatureQ);
+        Write6D(local_rotation[j], f + kFeatureQ);
       }
       const Eigen::Vector3d x = ToFacing(c, s, position[j] - ground);
       f[kFeatureX + 0] = x.x();
@@ -152,9 +158,7 @@ Status FeatureExtractor::Extract(const Skeleton& skeleton, const Motion& motion,
         f[kFeatureVq + 0] = 1.0;  // identity
         f[kFeatureVq + 4] = 1.0;
       } else {
-        const Eigen::Quaterniond delta = motion.rotation(t - 1, j).normalized().conjugate() *
-                                         local_rotation[j].normalized();
-        Write6D(delta, f + kFeatureVq);
+        Write6D(previous_rotation[j].conjugate() * local_rotation[j], f + kFeatureVq);
       }
       if (j > 0) {
         const Eigen::Vector3d d = local_translation[j] - skeleton.offsets[j];

@@ -58,8 +58,8 @@ struct FeatureOptions {
   // Rig height in the motion's length unit; 1 for canonical rigs. Thresholds scale with it.
   double height = 1.0;
   // Contact needs the joint's height above the ground (y = 0) under this fraction of `height`
-  // (0.06: about 10 cm on a 1.7 m human, above a standing ankle or toe joint).
-  double contact_height = 0.06;
+  // (0.1: 17 cm on a 1.7 m human; a planted ankle sits at about 0.085, toes at 0.03, knees 0.27).
+  double contact_height = 0.1;
   // ... and its speed under this many heights per second (0.5: about 0.85 m/s on a human,
   // about the per-frame threshold HumanML3D uses).
   double contact_speed = 0.5;
@@ -113,6 +113,7 @@ class FeatureExtractor {
   FeatureOptions options_;
   std::vector<Eigen::Quaterniond> world_rotation_;  // [J]
   std::vector<Eigen::Vector3d> world_position_;     // [2, J]: previous and current frame
+  std::vector<Eigen::Quaterniond> local_rotation_;  // [2, J]: normalised, previous and current
 };
 
 // One-shot convenience around FeatureExtractor.
