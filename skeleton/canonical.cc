@@ -98,19 +98,6 @@ struct PoseGeometry {
   }
 };
 
-// Sum over side pairs of left - right.
-Eigen::Vector3d LeftVector(const PoseGeometry& g, const std::vector<std::pair<int, int>>& pairs,
-                           double* total_length) {
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  *total_length = 0;
-  for (const auto& [l, r] : pairs) {
-    const Eigen::Vector3d d = g.joint(l) - g.joint(r);
-    sum += d;
-    *total_length += d.norm();
-  }
-  return sum;
-}
-
 double Extent(const PoseGeometry& g) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (size_t i = 0; i < g.points.size(); ++i) {
@@ -121,6 +108,45 @@ double Extent(const PoseGeometry& g) {
   return (hi - lo).maxCoeff();
 }
 
+// Sum of left - right over the shallowest side pairs that are apart: the first level of the
+// side chains (hips, shoulders, the first bone of a leg or fin) where the two joints do not
+// coincide (CMU's LHipJoint and RHipJoint do). Trunk joints do not swing like hands and feet,
+// and childless pairs (IK foot targets, which step apart) count only when nothing else does.
+Eigen::Vector3d LeftVector(const PoseGeometry& g, const std::vector<std::pair<int, int>>& pairs,
+                           double* total_length) {
+  const Skeleton& s = *g.skeleton;
+  std::vector<int> side_depth(s.num_joints(), -1);
+  for (const auto& [l, r] : pairs) side_depth[l] = side_depth[r] = 0;
+  for (int j = 0; j < s.num_joints(); ++j) {
+    const int p = s.parents[j];
+    if (side_depth[j] >= 0 && p >= 0 && side_depth[p] >= 0) side_depth[j] = side_depth[p] + 1;
+  }
+  std::vector<std::pair<int, int>> candidates;
+  for (const auto& [l, r] : pairs) {
+    if (!s.Children(l).empty() && !s.Children(r).empty()) candidates.emplace_back(l, r);
+  }
+  if (candidates.empty()) candidates = pairs;
+  const double min_separation = 0.02 * Extent(g);
+  std::vector<std::pair<int, int>> chosen;
+  for (int level = 0; chosen.empty() && level < s.num_joints(); ++level) {
+    for (const auto& [l, r] : candidates) {
+      if (std::max(side_depth[l], side_depth[r]) == level &&
+          (g.joint(l) - g.joint(r)).norm() >= min_separation) {
+        chosen.emplace_back(l, r);
+      }
+    }
+  }
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  *total_length = 0;
+  for (const auto& [l, r] : chosen) {
+    const Eigen::Vector3d d = g.joint(l) - g.joint(r);
+    sum += d;
+    *total_length += d.norm();
+  }
+  return sum;
+}
+
+
 // Up from the legs: the signed axis (perpendicular to `left` when known) opposite to where the
 // leg tips lie as seen from the motion root. Empty when the rig has no legs or they do not
 // point clearly along one axis.
@@ -130,25 +156,24 @@ std::optional<Eigen::Vector3d> UpFromLegs(const PoseGeometry& g,
   const Skeleton& s = *g.skeleton;
   std::vector<bool> sided(s.num_joints(), false);
   for (const auto& [l, r] : pairs) sided[l] = sided[r] = true;
+  // Each leg tip as seen from the top of its chain (the highest side-named ancestor): the
+  // motion root is no reference, Quaternius puts it at ground level below the legs.
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   int count = 0;
-  const Eigen::Vector3d root = g.joint(g.motion_root);
   for (int j = g.motion_root; j < s.num_joints(); ++j) {
     if (!sided[j] || !IsLegName(s.names[j])) continue;
     bool has_leg_child = false;
     for (int c : s.Children(j)) has_leg_child |= IsLegName(s.names[c]);
     if (has_leg_child) continue;
-    bool has_site = false;
+    int top = j;
+    while (s.parents[top] >= g.motion_root && sided[s.parents[top]]) top = s.parents[top];
+    if (top == j) continue;  // a lone IK target, no chain
+    Eigen::Vector3d tip = g.joint(j);
     for (size_t e = 0; e < s.end_sites.size(); ++e) {
-      if (s.end_sites[e].parent != j) continue;
-      sum += g.points[s.num_joints() + e] - root;
-      ++count;
-      has_site = true;
+      if (s.end_sites[e].parent == j) tip = g.points[s.num_joints() + e];
     }
-    if (!has_site) {
-      sum += g.joint(j) - root;
-      ++count;
-    }
+    sum += tip - g.joint(top);
+    ++count;
   }
   if (count == 0) return std::nullopt;
   if (left_unit.squaredNorm() > 0) sum -= sum.dot(left_unit) * left_unit;
@@ -267,13 +292,28 @@ bool PlausibleRest(const Skeleton& skeleton, const Motion& motion, int motion_ro
   for (const auto& [l, r] : pairs) has_legs |= IsLegName(skeleton.names[l]);
   if (!has_legs) return true;
   const Axes rest_axes = DetectAxes(rest, none);
+  // Legs that point up (Quaternius bones all along +Y) mean a collapsed pose: nobody authors
+  // a rig upside down.
   if (rest_axes.up_source != "legs") return false;
-  if (motion.num_frames == 0) {
-    return rest_axes.up.isApprox(Eigen::Vector3d::UnitY()) ||
-           rest_axes.up.isApprox(Eigen::Vector3d::UnitZ());
+  if (!rest_axes.up.isApprox(Eigen::Vector3d::UnitY()) &&
+      !rest_axes.up.isApprox(Eigen::Vector3d::UnitZ())) {
+    return false;
   }
-  const Axes frame_axes = DetectAxes(Geometry(skeleton, PoseAtFrame(motion, 0), motion_root), none);
-  return frame_axes.up_source != "legs" || frame_axes.up.dot(rest_axes.up) > 0.99;
+  if (motion.num_frames == 0) return true;
+  const PoseGeometry frame = Geometry(skeleton, PoseAtFrame(motion, 0), motion_root);
+  const Axes frame_axes = DetectAxes(frame, none);
+  if (frame_axes.up_source == "legs" && frame_axes.up.dot(rest_axes.up) < 0.99) return false;
+  // A rest pose clearly shorter than a real frame is folded up (ACCAD's zero pose crouches).
+  auto vertical = [&](const PoseGeometry& pose) {
+    double lo = 1e300, hi = -1e300;
+    for (size_t i = 0; i < pose.points.size(); ++i) {
+      if (!pose.InCanonicalPart(static_cast<int>(i))) continue;
+      lo = std::min(lo, rest_axes.up.dot(pose.points[i]));
+      hi = std::max(hi, rest_axes.up.dot(pose.points[i]));
+    }
+    return hi - lo;
+  };
+  return vertical(rest) >= 0.85 * vertical(frame);
 }
 
 Eigen::Quaterniond Conjugated(const Eigen::Quaterniond& c, const Eigen::Quaterniond& q) {
@@ -608,6 +648,32 @@ Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion,
     }
   }
   return out;
+}
+
+Eigen::Vector3d EstimateGroundTravel(const Skeleton& canonical, const Motion& canonical_motion) {
+  const WorldMotion world = ForwardKinematics(canonical, canonical_motion);
+  if (world.num_frames < 2) return Eigen::Vector3d::Zero();
+  const int n = world.num_joints;
+  auto point = [&](int t, int i) -> const Eigen::Vector3d& {
+    return i < n ? world.position(t, i) : world.end_site(t, i - n);
+  };
+  // Candidates: End Sites and joints without children (feet, not a ground-level root bone).
+  std::vector<int> leaves;
+  for (int j = 0; j < n; ++j) {
+    if (canonical.Children(j).empty()) leaves.push_back(j);
+  }
+  for (int e = 0; e < world.num_end_sites; ++e) leaves.push_back(n + e);
+  Eigen::Vector3d slide = Eigen::Vector3d::Zero();
+  for (int t = 0; t + 1 < world.num_frames; ++t) {
+    int lowest = leaves[0];
+    for (int i : leaves) {
+      if (point(t, i).y() < point(t, lowest).y()) lowest = i;
+    }
+    slide += point(t + 1, lowest) - point(t, lowest);
+  }
+  Eigen::Vector3d travel = world.position(world.num_frames - 1, 0) - world.position(0, 0) - slide;
+  travel.y() = 0;
+  return travel;
 }
 
 }  // namespace anyrig

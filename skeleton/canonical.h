@@ -72,7 +72,8 @@ std::vector<std::pair<int, int>> FindSidePairs(const Skeleton& skeleton);
 
 // True when the BVH rest pose looks like a real pose of the rig: its bounding box is not
 // degenerate and, where the rig has legs, they point down along the same axis as in frame 0
-// of `motion` (or along +Y/+Z when there is no motion). Bandai (bones along X), Quaternius
+// of `motion` (or along +Y/+Z when there is no motion) and it is not under 85% of frame 0's
+// height. Bandai (bones along X), Quaternius
 // (bones along Y) and the CC3 rig fail; the CMU and Daz T-poses pass.
 bool IsPlausibleRestPose(const Skeleton& skeleton, const Motion& motion);
 
@@ -91,5 +92,12 @@ Motion ToCanonical(const CanonicalRig& rig, const Motion& source_motion, double 
 // Canonical motion -> source motion (on rig.source), the exact inverse of ToCanonical.
 Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion,
                      double ground_level);
+
+// Where a canonical motion travels over the ground, [x, 0, z] in canonical units: the root's
+// displacement minus the summed horizontal slide of the lowest leaf point (End Site or joint
+// without children) from each frame to the next. A stance foot does not slide in captured locomotion, so this is the
+// root's travel there; in an in-place loop (Quaternius) the root stays put and the stance feet
+// slide backward, so it still points the way the creature walks.
+Eigen::Vector3d EstimateGroundTravel(const Skeleton& canonical, const Motion& canonical_motion);
 
 }  // namespace anyrig
