@@ -21,6 +21,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -46,6 +47,58 @@ bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' ||
 const char* ParseDouble(const char* begin, const char* end, double* value) {
   const char* p = begin;
   if (p < end && *p == '+') ++p;  // from_chars rejects a leading '+'
+  // Fast path (Clinger): at most 15 significant digits and a small decimal exponent give a
+  // mantissa and a power of ten that are both exact doubles, so one correctly rounded
+  // multiply or divide is the correctly rounded result. Everything else goes to from_chars.
+  {
+    static constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                        1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                        1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+    const char* q = p;
+    const bool negative = q < end && *q == '-';
+    if (negative) ++q;
+    std::uint64_t mantissa = 0;
+    int digits = 0, exponent = 0;
+    const char* digits_start = q;
+    while (q < end && *q >= '0' && *q <= '9') {
+      mantissa = mantissa * 10 + static_cast<unsigned>(*q - '0');
+      if (mantissa != 0) ++digits;
+      ++q;
+    }
+    bool any_digit = q != digits_start;
+    if (q < end && *q == '.') {
+      ++q;
+      const char* fraction_start = q;
+      while (q < end && *q >= '0' && *q <= '9') {
+        mantissa = mantissa * 10 + static_cast<unsigned>(*q - '0');
+        if (mantissa != 0) ++digits;
+        ++q;
+      }
+      exponent -= static_cast<int>(q - fraction_start);
+      any_digit = any_digit || q != fraction_start;
+    }
+    bool simple = any_digit && digits <= 15;
+    if (simple && q < end && (*q == 'e' || *q == 'E')) {
+      const char* e = q + 1;
+      bool e_negative = false;
+      if (e < end && (*e == '-' || *e == '+')) e_negative = *e++ == '-';
+      int e_value = 0;
+      const char* e_start = e;
+      while (e < end && *e >= '0' && *e <= '9' && e_value < 10000) e_value = e_value * 10 + (*e++ - '0');
+      if (e == e_start || (e < end && *e >= '0' && *e <= '9')) {
+        simple = false;
+      } else {
+        exponent += e_negative ? -e_value : e_value;
+        q = e;
+      }
+    }
+    if (simple && exponent >= -22 && exponent <= 22) {
+      double v = static_cast<double>(mantissa);
+      v = exponent < 0 ? v / kPow10[-exponent] : v * kPow10[exponent];
+      *value = negative ? -v : v;
+      return q;
+    }
+  }
   auto [ptr, ec] = std::from_chars(p, end, *value, std::chars_format::general);
   if (ec == std::errc::result_out_of_range) {
     *value = std::numeric_limits<double>::infinity();

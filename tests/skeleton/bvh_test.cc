@@ -107,13 +107,6 @@ double WorldError(const Skeleton& sa, const Motion& ma, const Skeleton& sb, cons
   return worst / RigSize(a);
 }
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 // ----------------------------------------------------------------------------------------------
 // Reading valid files
 
@@ -163,6 +156,22 @@ TEST(BvhReadTest, CrlfTabsAndScientificNotationReadLikeLf) {
   EXPECT_EQ(a.skeleton.names, b.skeleton.names);
   EXPECT_NEAR(b.motion.fps, 25.0, 1e-9);
   EXPECT_LT(WorldError(a.skeleton, a.motion, b.skeleton, b.motion), 1e-12);
+}
+
+TEST(BvhReadTest, NumbersParseExactlyLikeStrtod) {
+  // Short decimals take the fast path, the rest from_chars; both must round like strtod.
+  const std::vector<std::string> numbers = {"0.1", "-0.406207", "1.87007e-05", "93.9241", "1.", ".5", "-0",
+                                            "+7", "123456789012345678", "0.30000000000000004",
+                                            "1e-300", "2.2250738585072014e-308", "4.9e-324", "1e22", "1e23",
+                                            "-1.7976931348623157e308", "3.14159265358979323846264", "0.000001"};
+  for (size_t i = 0; i + 3 <= numbers.size(); i += 3) {
+    const std::string frame = numbers[i] + " " + numbers[i + 1] + "\t" + numbers[i + 2];
+    const BvhFile f = MustRead(OneJoint("3 Xposition Yposition Zposition", frame));
+    for (int k = 0; k < 3; ++k) {
+      const double expected = std::strtod(numbers[i + k].c_str(), nullptr);
+      EXPECT_EQ(f.motion.translation(0, 0)[k], expected) << numbers[i + k];
+    }
+  }
 }
 
 TEST(BvhReadTest, JointNameIsTheRestOfTheLine) {
