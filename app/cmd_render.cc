@@ -1,0 +1,140 @@
+// `anyrig render`: stick-figure images and videos of BVH files.
+//   anyrig render IN.bvh [IN2.bvh ...] -o out.mp4|out.gif|out.png [--frames a:b] [--fps N]
+//                 [--size WxH] [--view auto|front|side|top] [--title TEXT] [--label TEXT]...
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "app/command.h"
+#include "app/render/cli_args.h"
+#include "app/render/manifest_caption.h"
+#include "app/render/renderer.h"
+#include "skeleton/bvh.h"
+
+namespace anyrig::app {
+namespace {
+
+using render::OptionSpec;
+
+const std::vector<OptionSpec>& RenderSpecs() {
+  static const std::vector<OptionSpec> specs = {
+      {"--output", "-o", "OUT", "output: .mp4 or .gif video, or .png contact sheet (required)"},
+      {"--frames", "", "A:B", "source frames A..B-1 of each file (default: all)"},
+      {"--fps", "", "N", "video frames per second (default: the fastest file's, at most 30)"},
+      {"--size", "", "WxH", "image size (default: 640x360 video; 220x220 per sheet cell)"},
+      {"--view", "", "VIEW", "auto (three-quarter, default), front, side or top; relative to "
+                              "the way each character faces"},
+      {"--up", "", "AXIS", "vertical axis of the files: y (default) or z"},
+      {"--title", "", "TEXT", "title (default: the first file's caption in a data manifest)"},
+      {"--label", "", "TEXT", "panel label, once per file in order (default: file name)"},
+      {"--sheet", "", "N", "contact sheet: frames per file, evenly spaced (default 6)"},
+  };
+  return specs;
+}
+
+void PrintRenderHelp(std::ostream& out) {
+  out << "usage: anyrig render IN.bvh [IN2.bvh ...] -o OUT.mp4|OUT.gif|OUT.png [options]\n\n"
+         "Draws each file as a stick figure (bones, joints, floor grid, shadow, root trail) with a\n"
+         "camera that follows it; several files become side-by-side panels (video) or rows\n"
+         "(contact sheet). Video is encoded by ffmpeg ($ANYRIG_FFMPEG to choose another).\n\n"
+         "options:\n";
+  render::PrintOptions(out, RenderSpecs());
+}
+
+int RunRender(const std::vector<std::string>& args) {
+  auto parsed = render::ParseArgs(args, 1, RenderSpecs());
+  if (!parsed.ok()) {
+    std::cerr << "anyrig render: " << parsed.status().message() << "\n";
+    return 2;
+  }
+  if (parsed->help) {
+    PrintRenderHelp(std::cout);
+    return 0;
+  }
+  const std::string output = parsed->Get("--output");
+  if (parsed->positional.empty() || output.empty()) {
+    std::cerr << "anyrig render: expected one or more BVH files and -o OUT\n\n";
+    PrintRenderHelp(std::cerr);
+    return 2;
+  }
+  render::RenderOptions options;
+  auto usage_error = [](const Status& s) {
+    std::cerr << "anyrig render: " << s.message() << "\n";
+    return 2;
+  };
+  if (parsed->Has("--frames")) {
+    Status s = render::ParseFrameRange(parsed->Get("--frames"), &options.first_frame, &options.end_frame);
+    if (!s.ok()) return usage_error(s);
+  }
+  if (parsed->Has("--size")) {
+    Status s = render::ParseSize(parsed->Get("--size"), &options.width, &options.height);
+    if (!s.ok()) return usage_error(s);
+  }
+  if (parsed->Has("--fps")) {
+    char* end = nullptr;
+    const std::string text = parsed->Get("--fps");
+    options.fps = std::strtod(text.c_str(), &end);
+    if (text.empty() || *end != '\0' || !(options.fps > 0.0) || options.fps > 240.0) {
+      return usage_error(Status::Error("--fps: expected a number in (0, 240], got '" + text + "'"));
+    }
+  }
+  if (parsed->Has("--sheet")) {
+    const std::string text = parsed->Get("--sheet");
+    char* end = nullptr;
+    const long n = std::strtol(text.c_str(), &end, 10);
+    if (text.empty() || *end != '\0' || n < 1 || n > 64) {
+      return usage_error(Status::Error("--sheet: expected 1..64, got '" + text + "'"));
+    }
+    options.sheet_frames = static_cast<int>(n);
+  }
+  if (parsed->Has("--view")) {
+    auto view = render::ParseView(parsed->Get("--view"));
+    if (!view.ok()) return usage_error(view.status());
+    options.view = *view;
+  }
+  if (parsed->Has("--up")) {
+    auto up = render::ParseUpAxis(parsed->Get("--up"));
+    if (!up.ok()) return usage_error(up.status());
+    options.up = *up;
+  }
+  options.title = parsed->Get("--title");
+  const std::vector<std::string> labels = parsed->GetAll("--label");
+  if (labels.size() > parsed->positional.size()) {
+    return usage_error(Status::Error("more --label options than files"));
+  }
+
+  std::vector<render::RenderClip> clips;
+  for (size_t i = 0; i < parsed->positional.size(); ++i) {
+    const std::string& path = parsed->positional[i];
+    auto file = ReadBvhFile(path);
+    if (!file.ok()) {
+      std::cerr << "anyrig render: " << file.status().message() << "\n";
+      return 1;
+    }
+    render::RenderClip clip;
+    clip.label = i < labels.size() ? labels[i] : std::filesystem::path(path).filename().string();
+    clip.caption = render::FindManifestCaption(path);
+    clip.skeleton = std::move(file->skeleton);
+    clip.motion = std::move(file->motion);
+    clips.push_back(std::move(clip));
+  }
+  render::RenderStats stats;
+  Status done = render::RenderToFile(clips, options, output, &stats);
+  if (!done.ok()) {
+    std::cerr << "anyrig render: " << done.message() << "\n";
+    return 1;
+  }
+  std::cerr << "anyrig render: wrote " << output << " (" << stats.frames << " frame"
+            << (stats.frames == 1 ? "" : "s") << " in " << stats.seconds << " s";
+  if (stats.frames > 1 && stats.seconds > 0) std::cerr << ", " << stats.frames / stats.seconds << " fps";
+  std::cerr << ")\n";
+  return 0;
+}
+
+const CommandRegistration kRender{"render", "stick-figure video (.mp4, .gif) or contact sheet (.png) of BVH files",
+                                  RunRender};
+
+}  // namespace
+}  // namespace anyrig::app
