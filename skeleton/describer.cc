@@ -223,7 +223,7 @@ NameInfo AnalyzeName(const std::string& name) {
   } else if (any({"hand", "palm", "wrist", "foot", "feet", "ankle", "hoof", "paw", "heel"})) {
     info.level = ChainLevel::kDistal;
   } else if (any({"lower", "low", "forearm", "shin", "calf", "knee", "elbow", "tibia",
-                  "radius", "ulna", "mid"})) {
+                  "radius", "ulna"})) {
     info.level = ChainLevel::kMiddle;
   } else if (any({"upper", "up", "upperarm", "upleg", "thigh", "humerus", "femur", "shldr"})) {
     info.level = ChainLevel::kProximal;
@@ -289,6 +289,7 @@ class Analysis {
   std::vector<int> limb_of_;               // [J] index into limbs_ or -1 (trunk)
   std::vector<JointDescription> out_;
   int head_ = -1;
+  std::vector<bool> carries_front_, carries_hind_;  // [J] front / hind limbs attach here
   bool limbless_ = false;  // no legs and no arms: the trunk itself moves the body
 };
 
@@ -358,7 +359,7 @@ bool Analysis::OneSided(int joint, int* side) const {
 bool Analysis::HasMirror(const Limb& limb) const {
   const auto& a = limb.joints;
   for (int c = 1; c < num_; ++c) {
-    if (limb_of_[c] >= 0 || std::binary_search(a.begin(), a.end(), c)) continue;
+    if (std::binary_search(a.begin(), a.end(), c)) continue;
     int side = 0;
     if (subtree_[c].size() != a.size() || !OneSided(c, &side) || side != -limb.side) continue;
     double sum = 0.0;
@@ -407,10 +408,10 @@ void Analysis::ClassifyLimbs() {
     limb.lowest_y = subtree_low_[limb.top];
     limb.reaches_ground = limb.lowest_y <= ground_band;
     const int j = limb.top;
+    // A foot-named bone hanging off the root is a target wherever the rest pose puts it.
     limb.ground_target = limb.joints.size() == 1 && children_[j].empty() &&
-                         pos_[j].y() <= ground_band &&
-                         (names_[j].ground_word || !names_[j].part) &&
-                         names_[j].limb != LimbWord::kArm;
+                         sk_.parents[j] == 0 && names_[j].limb != LimbWord::kArm &&
+                         (names_[j].ground_word || (!names_[j].part && pos_[j].y() <= ground_band));
   }
   for (size_t t = 0; t < limbs_.size(); ++t) {
     Limb& target = limbs_[t];
@@ -474,9 +475,10 @@ void Analysis::ClassifyLimbs() {
       open.push_back(static_cast<int>(i));
     }
   }
-  // Unnamed limbs: a limb that reaches the ground is a leg.
+  // Unnamed limbs: a chain that reaches the ground is a leg (a single joint there is more
+  // likely a fin or a claw of a body lying on the ground).
   for (auto it = open.begin(); it != open.end();) {
-    if (limbs_[*it].reaches_ground) {
+    if (limbs_[*it].reaches_ground && limbs_[*it].joints.size() >= 2) {
       legs.push_back(*it);
       it = open.erase(it);
     } else {
@@ -623,8 +625,14 @@ void Analysis::LabelAxial() {
     const BodyPart parent_part = out_[parent].part;
     if (names_[j].part) {
       d.part = *names_[j].part;
-      // A second "head"-like name under the head (a facial bone) is part of the head.
-      if (d.part == BodyPart::kHead && j != head_) d.part = BodyPart::kHead;
+      // An abdomen that hangs off the head path and runs backward is a rear body segment
+      // (insects, spiders), which moves like a tail; on the path it is a spine segment.
+      const auto& tk = names_[j].tokens;
+      if (d.part == BodyPart::kSpine && !on_path[j] &&
+          std::find(tk.begin(), tk.end(), "abdomen") != tk.end() &&
+          pos_[j].z() < pos_[parent].z()) {
+        d.part = BodyPart::kTail;
+      }
       continue;
     }
     if (limb_of_[parent] < 0 &&
@@ -782,6 +790,10 @@ void Analysis::AssignLimbLevels(const Limb& limb) {
       levels[i] = levels[i - 1] < ChainLevel::kProximal ? ChainLevel::kProximal
                                                         : ChainLevel::kMiddle;
     }
+    // Along the chain the level never goes back, and only one joint is proximal.
+    if (i > 0 && i < end && levels[i] <= levels[i - 1] && levels[i - 1] >= ChainLevel::kProximal) {
+      levels[i] = ChainLevel::kMiddle;
+    }
     if (i > 0 && i < end && levels[i] < levels[i - 1]) levels[i] = levels[i - 1];
   }
   std::vector<bool> on_chain(num_, false);
@@ -825,8 +837,8 @@ std::string Analysis::Role(int j) const {
       return "it carries the position and heading of the whole body";
     case BodyPart::kSpine:
       if (limbless_) return "it bends in waves to move the body forward";
-      if (d.level == ChainLevel::kBase) return "it links the hind limbs to the trunk";
-      if (d.level == ChainLevel::kDistal) return "it carries the front limbs and turns the chest";
+      if (carries_front_[j]) return "it carries the front limbs and turns the chest";
+      if (carries_hind_[j]) return "it links the hind limbs to the trunk";
       return "it bends and twists the trunk";
     case BodyPart::kNeck:
       return "it raises, lowers and turns the head";
@@ -905,6 +917,18 @@ std::vector<JointDescription> Analysis::Run() {
     }
   }
   LabelAxial();
+  carries_front_.assign(num_, false);
+  carries_hind_.assign(num_, false);
+  for (const Limb& limb : limbs_) {
+    const int a = sk_.parents[limb.top];
+    if (limb.ground_target || a < 0) continue;
+    const BodyPart p = limb.part;
+    if (p == BodyPart::kArm || p == BodyPart::kFrontLeg || p == BodyPart::kWing ||
+        (p == BodyPart::kLegPair && limb.pair == 1)) {
+      carries_front_[a] = true;
+    }
+    if (p == BodyPart::kHindLeg || p == BodyPart::kLegPair) carries_hind_[a] = true;
+  }
   for (const Limb& limb : limbs_) {
     const BodyPart p = limb.part;
     if (limb.ground_target) {
@@ -1068,7 +1092,9 @@ std::string ComposeDescriptionText(const JointDescription& d) {
     }
     return subject + ", " + d.role;
   }
-  auto run = [&](const std::string& noun) {
+  const std::string owner_side = d.side == JointSide::kCenter ? "" : side + " ";
+  auto run = [&](const std::string& bare_noun) {
+    const std::string noun = owner_side + bare_noun;
     switch (d.level) {
       case ChainLevel::kBase: return "base of the " + noun;
       case ChainLevel::kTip: return "tip of the " + noun;
@@ -1103,7 +1129,7 @@ std::string ComposeDescriptionText(const JointDescription& d) {
       subject = run("tongue");
       break;
     case BodyPart::kEye:
-      subject = "eye";
+      subject = owner_side + "eye";
       break;
     case BodyPart::kEar:
       subject = run("ear");
@@ -1118,16 +1144,20 @@ std::string ComposeDescriptionText(const JointDescription& d) {
       subject = run("fin");
       break;
     case BodyPart::kSoftTissue:
-      subject = "soft-tissue joint of the trunk";
+      subject = owner_side + "soft-tissue joint of the trunk";
       break;
     default:
-      subject = d.segment == LimbSegment::kGroundTarget ? "ground contact target"
+      subject = d.segment == LimbSegment::kGroundTarget ? owner_side + "ground contact target"
                                                         : run("appendage");
       break;
   }
   if (d.side != JointSide::kCenter) {
-    // "left ear": lateral parts read with the side first, like limbs.
-    return side + " " + subject + ", " + d.role;
+    switch (d.part) {
+      case BodyPart::kRoot: case BodyPart::kSpine: case BodyPart::kNeck: case BodyPart::kHead:
+        return subject + ", " + where + ", " + d.role;
+      default:
+        return subject + ", " + d.role;  // "tip of the left ear": the side is in the noun
+    }
   }
   return subject + ", " + where + ", " + d.role;
 }
