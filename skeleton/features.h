@@ -61,7 +61,8 @@ struct FeatureOptions {
   // (0.1: 17 cm on a 1.7 m human; a planted ankle sits at about 0.085, toes at 0.03, knees 0.27).
   double contact_height = 0.1;
   // ... and its speed under this many heights per second (0.5: about 0.85 m/s on a human,
-  // about the per-frame threshold HumanML3D uses).
+  // about the per-frame threshold HumanML3D uses). Infinity labels by height alone: in-place
+  // keyframed loops (Quaternius) slide their stance feet backward at up to 2 heights/s.
   double contact_speed = 0.5;
 };
 
@@ -125,8 +126,10 @@ OutputFeatures DynamicToOutput(const DynamicFeatures& dynamic);
 
 // Inverse: (q, t, r) + rig -> Motion. Root: heading integrated from start.heading by r0,
 // ground position from start.ground_xz by (r1, r2) rotated by the previous heading, height r3,
-// rotation H_t * q. Other joints: rotation from q (Gram-Schmidt, so network outputs work),
-// translation OFFSET + t. Contact is ignored. Errors on a shape that does not match the rig.
+// rotation H_t * q; r0..r2 of frame 0 are not used (frame 0 sits at `start`), so a window cut
+// from frame k of a clip decodes exactly with start = MotionRootStart(motion, k). Other joints:
+// rotation from q (Gram-Schmidt, so network outputs work), translation OFFSET + t (t of the
+// root is not used). Contact is ignored. Errors on a shape that does not match the rig.
 Result<Motion> OutputToMotion(const Skeleton& skeleton, const OutputFeatures& output,
                               const RootStart& start = {});
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -11,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "skeleton/bvh.h"
+#include "skeleton/canonical.h"
 #include "skeleton/kinematics.h"
 #include "skeleton/rotation.h"
 
@@ -331,6 +333,40 @@ TEST(FeaturesTest, RoundTripFromAnotherStartMovesTheWholeClipRigidly) {
   }
 }
 
+TEST(FeaturesTest, WindowCutFromTheMiddleDecodesExactly) {
+  std::mt19937 rng(12);
+  const RandomClip clip = MakeRandomClip(&rng, 7, 50);
+  Result<DynamicFeatures> f = ComputeDynamicFeatures(clip.skeleton, clip.motion);
+  ASSERT_TRUE(f.ok());
+  const OutputFeatures all = DynamicToOutput(*f);
+  const int first = 17, frames = 20;
+  OutputFeatures window;
+  window.Reset(frames, 7, kOutputFeatureDim, all.fps);
+  std::copy(all.at(first, 0), all.at(first + frames, 0), window.values.begin());
+  Result<Motion> decoded = OutputToMotion(clip.skeleton, window, MotionRootStart(clip.motion, first));
+  ASSERT_TRUE(decoded.ok());
+  const WorldMotion a = ForwardKinematics(clip.skeleton, clip.motion);
+  const WorldMotion b = ForwardKinematics(clip.skeleton, *decoded);
+  for (int t = 0; t < frames; ++t) {
+    for (int j = 0; j < 7; ++j) EXPECT_LT((a.position(first + t, j) - b.position(t, j)).norm(), 1e-12);
+  }
+}
+
+TEST(FeaturesTest, InfiniteContactSpeedLabelsByHeightAlone) {
+  const Skeleton rig = MakeSkeleton({-1, 0}, {Vector3d::Zero(), Vector3d(0, -0.95, 0)});
+  Motion m = Motion::RestPose(rig, 3, 30.0);
+  for (int t = 0; t < 3; ++t) m.translation(t, 0) = Vector3d(0.2 * t, 1.0, 0);  // 6 heights/s
+  FeatureOptions options;
+  options.contact_speed = std::numeric_limits<double>::infinity();
+  Result<DynamicFeatures> f = ComputeDynamicFeatures(rig, m, options);
+  Result<DynamicFeatures> g = ComputeDynamicFeatures(rig, m);
+  ASSERT_TRUE(f.ok() && g.ok());
+  for (int t = 0; t < 3; ++t) {
+    EXPECT_EQ(f->at(t, 1)[kFeatureC], 1.0);
+    EXPECT_EQ(g->at(t, 1)[kFeatureC], 0.0);
+  }
+}
+
 TEST(FeaturesTest, ExtractorReuseGivesIdenticalValues) {
   std::mt19937 rng(9);
   const RandomClip small = MakeRandomClip(&rng, 5, 10);
@@ -445,7 +481,47 @@ TEST(FeaturesTest, FoldTranslationKeepsBoneDirectionAndChildOrientation) {
   EXPECT_FALSE(FoldTranslationsIntoParents(rig, {true, false}, &folded).ok());
 }
 
-// ---- Real clips (skipped without the shared data folder). ----
+// ---- Real clips. ----
+
+// The Bandai walk of examples/rigs in canonical form: exact round trip, and contact labels
+// that follow the gait (toes planted about half the time, hips never).
+TEST(FeaturesTest, CanonicalBandaiWalk) {
+  Result<BvhFile> bvh = ReadBvhFile(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/human_bandai_walk.bvh");
+  ASSERT_TRUE(bvh.ok()) << bvh.status().message();
+  Result<CanonicalRig> rig = MakeCanonicalRig(bvh->skeleton, bvh->motion, RigProfile{});
+  ASSERT_TRUE(rig.ok()) << rig.status().message();
+  const Motion motion = ToCanonical(*rig, bvh->motion, EstimateGroundLevel(*rig, bvh->motion));
+  const Skeleton& skeleton = rig->skeleton;
+  Result<DynamicFeatures> f = ComputeDynamicFeatures(skeleton, motion);
+  ASSERT_TRUE(f.ok()) << f.status().message();
+  Result<Motion> back = OutputToMotion(skeleton, DynamicToOutput(*f), MotionRootStart(motion));
+  ASSERT_TRUE(back.ok());
+  EXPECT_LT(MaxPositionError(skeleton, motion, *back), 1e-9);  // height 1
+
+  auto contact_fraction = [&](const std::string& name) {
+    const int j = skeleton.Find(name);
+    EXPECT_GE(j, 0) << name;
+    double sum = 0.0;
+    for (int t = 0; t < f->num_frames; ++t) sum += f->at(t, std::max(j, 0))[kFeatureC];
+    return sum / f->num_frames;
+  };
+  for (const char* toe : {"Toes_L", "Toes_R"}) {
+    EXPECT_GT(contact_fraction(toe), 0.25) << toe;
+    EXPECT_LT(contact_fraction(toe), 0.85) << toe;
+  }
+  EXPECT_EQ(contact_fraction("Hips"), 0.0);
+  EXPECT_EQ(contact_fraction("Head"), 0.0);
+  // Walking forward: the summed root displacement points ahead of the facing direction.
+  double forward = 0.0, sideways = 0.0;
+  for (int t = 1; t < f->num_frames; ++t) {
+    sideways += f->at(t, 0)[kFeatureR + 1];
+    forward += f->at(t, 0)[kFeatureR + 2];
+  }
+  EXPECT_GT(forward, 1.0);  // rig heights
+  EXPECT_LT(std::abs(sideways), 0.5 * forward);
+}
+
+// ---- Real clips from the shared corpus (skipped without the shared data folder). ----
 
 std::string SharedData() {
   const char* env = std::getenv("ANYRIG_SHARED_DIR");
