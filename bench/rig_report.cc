@@ -50,7 +50,15 @@ std::string Stem(const std::string& file) {
 }
 
 // The clip the table shows: a forward locomotion clip where there is one.
+bool IsForwardLocomotion(const std::string& file);
+
 const Clip& ReportClip(const std::vector<Clip>& clips) {
+  for (const Clip& c : clips) {
+    if (Stem(c.file).find("walk_normal_001") != std::string::npos) return c;
+  }
+  for (const Clip& c : clips) {
+    if (IsForwardLocomotion(c.file)) return c;
+  }
   for (const char* want : {"walk_normal_001", "__Walk", "_Walk", "Walk", "__Run", "Run", "Gallop"}) {
     for (const Clip& c : clips) {
       if (Stem(c.file).find(want) != std::string::npos) return c;
@@ -172,7 +180,21 @@ int WriteProfiles(const std::string& data, const std::vector<std::string>& order
       for (const Skeleton& s : skeletons) {
         stable &= (anyrig::RestExtent(s) - extent).norm() <= 1e-4 * extent.maxCoeff();
       }
-      if (stable && ref_clip.source.rfind("quaternius", 0) == 0) rule.rest_extent = extent;
+      if (stable && ref_clip.source.rfind("quaternius", 0) == 0) {
+        rule.rest_extent = extent;
+      } else {
+        // Subjects differ in size, units do not: a loose box still tells the Daz rig (cm)
+        // from the same-named salsa rig (metre-like).
+        double spread = 0;
+        for (const Skeleton& s : skeletons) {
+          spread = std::max(spread, (anyrig::RestExtent(s) - extent).cwiseAbs().maxCoeff() /
+                                        extent.maxCoeff());
+        }
+        if (spread < 0.5) {  // Bandai's box holds each take's start position: no use
+          rule.rest_extent = extent;
+          rule.extent_tolerance = spread + 0.25;
+        }
+      }
       profile.match.push_back(rule);
     }
     const Skeleton& skeleton = ref->skeleton;
@@ -186,6 +208,34 @@ int WriteProfiles(const std::string& data, const std::vector<std::string>& order
       profile.reference_pose =
           anyrig::PinPose(skeleton, anyrig::PoseAtFrame(motion, 0), {2, 0, 1},
                           ref_clip.file + " frame 0");
+    }
+    // Quaternius clips are in-place loops that share one world frame; where the reference
+    // pose is turned away from the way the Walk/Run clip goes, pin the forward axis to it.
+    if (ref_clip.source.rfind("quaternius", 0) == 0) {
+      for (const Clip& c : clips) {
+        if (!IsForwardLocomotion(c.file)) continue;
+        auto walk = anyrig::ReadBvhFile(data + "/" + c.file);
+        if (!walk.ok()) break;
+        auto rig = anyrig::MakeCanonicalRig(walk->skeleton, walk->motion, profile);
+        if (!rig.ok()) break;
+        const double ground = anyrig::EstimateGroundLevel(*rig, walk->motion);
+        const Eigen::Vector3d travel = anyrig::EstimateGroundTravel(
+            rig->skeleton, anyrig::ToCanonical(*rig, walk->motion, ground));
+        if (travel.norm() < 1e-3) break;
+        const double angle = std::atan2(travel.x(), travel.z()) * 180.0 / M_PI;
+        if (std::abs(angle) > 10.0) {
+          Eigen::Vector3d forward = rig->source_to_canonical.transpose() * travel.normalized();
+          for (int a = 0; a < 3; ++a) {
+            if (std::abs(std::abs(forward[a]) - 1.0) < 0.02) {
+              forward = (forward[a] > 0 ? 1.0 : -1.0) * Eigen::Vector3d::Unit(a);
+            }
+          }
+          profile.forward = forward;
+          std::cout << name << ": reference pose faces " << angle << " deg off " << Stem(c.file)
+                    << "'s travel; forward pinned to " << AxisName(forward) << "\n";
+        }
+        break;
+      }
     }
     const std::string path = out + "/" + name + ".yaml";
     const std::string tmp = path + ".tmp";

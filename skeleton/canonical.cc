@@ -286,11 +286,41 @@ bool PlausibleRest(const Skeleton& skeleton, const Motion& motion, int motion_ro
   Eigen::Vector3d extent = hi - lo;
   std::sort(extent.data(), extent.data() + 3);
   if (extent[2] <= 0 || extent[1] < 0.2 * extent[2]) return false;
+  // Bones that nearly all lie along one axis line (Bandai and ACCAD along X, Quaternius and
+  // CC3 along Y) are an export convention, not a pose; a real pose mixes directions.
+  Eigen::Vector3d along = Eigen::Vector3d::Zero();
+  double total = 0;
+  auto add_bone = [&](const Eigen::Vector3d& offset) {
+    const double length = offset.norm();
+    total += length;
+    for (int a = 0; a < 3; ++a) {
+      if (std::abs(offset[a]) >= 0.95 * length) along[a] += length;
+    }
+  };
+  for (int j = motion_root + 1; j < skeleton.num_joints(); ++j) add_bone(skeleton.offsets[j]);
+  for (const EndSite& e : skeleton.end_sites) {
+    if (e.parent >= motion_root) add_bone(e.offset);
+  }
+  if (total > 0 && along.maxCoeff() >= 0.75 * total) return false;
   const RigProfile none;
   const auto pairs = FindSidePairs(skeleton);
   bool has_legs = false;
   for (const auto& [l, r] : pairs) has_legs |= IsLegName(skeleton.names[l]);
-  if (!has_legs) return true;
+  if (!has_legs) {
+    // No legs to say which way is down: a rest pose far taller than a real frame stands on
+    // its tail (Quaternius fish and snakes).
+    if (motion.num_frames == 0) return true;
+    const PoseGeometry frame = Geometry(skeleton, PoseAtFrame(motion, 0), motion_root);
+    double rest_lo = 1e300, rest_hi = -1e300, frame_lo = 1e300, frame_hi = -1e300;
+    for (size_t i = 0; i < rest.points.size(); ++i) {
+      if (!rest.InCanonicalPart(static_cast<int>(i))) continue;
+      rest_lo = std::min(rest_lo, rest.points[i].y());
+      rest_hi = std::max(rest_hi, rest.points[i].y());
+      frame_lo = std::min(frame_lo, frame.points[i].y());
+      frame_hi = std::max(frame_hi, frame.points[i].y());
+    }
+    return rest_hi - rest_lo <= 1.5 * (frame_hi - frame_lo);
+  }
   const Axes rest_axes = DetectAxes(rest, none);
   // Legs that point up (Quaternius bones all along +Y) mean a collapsed pose: nobody authors
   // a rig upside down.

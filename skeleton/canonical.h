@@ -71,9 +71,9 @@ Result<int> FindMotionRoot(const Skeleton& skeleton, const Motion& motion,
 std::vector<std::pair<int, int>> FindSidePairs(const Skeleton& skeleton);
 
 // True when the BVH rest pose looks like a real pose of the rig: its bounding box is not
-// degenerate and, where the rig has legs, they point down along the same axis as in frame 0
+// degenerate, under 75% of the bone length lies along one axis line, and, where the rig has legs, they point down along the same axis as in frame 0
 // of `motion` (or along +Y/+Z when there is no motion) and it is not under 85% of frame 0's
-// height. Bandai (bones along X), Quaternius
+// height (rigs without legs: not over 150% of frame 0's height along Y). Bandai (bones along X), Quaternius
 // (bones along Y) and the CC3 rig fail; the CMU and Daz T-poses pass.
 bool IsPlausibleRestPose(const Skeleton& skeleton, const Motion& motion);
 

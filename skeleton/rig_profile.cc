@@ -527,9 +527,15 @@ ReferencePoseSpec PinPose(const Skeleton& skeleton, const Pose& pose, const Eule
   spec.kind = ReferencePoseKind::kPinned;
   spec.note = note;
   spec.euler_order = order;
+  double scale = 1e-12;
+  for (const auto& o : skeleton.offsets) scale = std::max(scale, o.norm());
   for (int j = 0; j < skeleton.num_joints(); ++j) {
     spec.rotations_deg[skeleton.names[j]] = QuaternionToEuler(pose.rotations[j], order);
-    if (skeleton.HasPositionChannels(j)) spec.translations[skeleton.names[j]] = pose.translations[j];
+    // Bandai's position channels repeat the OFFSET (to float noise): those joints keep each
+    // clip's own OFFSET instead of a pinned copy.
+    if ((pose.translations[j] - skeleton.offsets[j]).norm() > 1e-6 * scale) {
+      spec.translations[skeleton.names[j]] = pose.translations[j];
+    }
   }
   return spec;
 }

@@ -105,8 +105,8 @@ Eigen::Vector3d RestExtent(const Skeleton& skeleton);
 // the caller (canonical.h) because it needs the geometry tests. Errors name the joint.
 Result<Pose> ResolvePinnedOrFramePose(const ReferencePoseSpec& spec, const Skeleton& skeleton,
                                       const Motion& motion);
-// A spec of kind kPinned holding `pose` (angles in `order`); translations are stored for the
-// joints with position channels only.
+// A spec of kind kPinned holding `pose` (angles in `order`); translations are stored only
+// where they leave the joint's OFFSET (by more than 1e-6 of the largest offset).
 ReferencePoseSpec PinPose(const Skeleton& skeleton, const Pose& pose, const EulerOrder& order,
                           const std::string& note);
 
