@@ -22,14 +22,15 @@ namespace anyrig {
 constexpr int kStaticFeatureDim = 6;  // X_g 3, X_l 3
 
 struct FeatureStatsOptions {
-  // Smallest std a channel gets. Features are O(1) in canonical units (6D entries in [-1, 1],
-  // positions in rig heights, contact 0/1), so 0.01 keeps near-constant channels (the root's
-  // x in its own facing frame, a rarely moving t) from blowing small errors up by 1e6.
-  double std_floor = 0.01;
+  // Smallest std a channel gets, so a nearly constant channel does not turn rounding noise
+  // into huge inputs (at most 1e3 x here). Exactly constant channels (the root's x0 and x2,
+  // always 0 in its own facing frame) stay 0. The smallest real stds over the 927 canonical
+  // corpus clips at their native fps are about 0.005 (vq0, r1), above the floor.
+  double std_floor = 1e-3;
 };
 
 struct FeatureStats {
-  double std_floor = 0.01;
+  double std_floor = 1e-3;
   std::vector<double> dynamic_mean;   // [26]
   std::vector<double> dynamic_std;    // [26], >= std_floor
   std::vector<double> dynamic_count;  // [26] samples seen (joint-frames)
@@ -62,7 +63,7 @@ class FeatureStatsAccumulator {
 // YAML text:
 //   format: anyrig-feature-stats
 //   version: 1
-//   std_floor: 0.01
+//   std_floor: 0.001
 //   dynamic: {channels: [q0, ...], mean: [...], std: [...], count: [...]}
 //   static: {channels: [Xg0, Xg1, Xg2, Xl0, Xl1, Xl2], mean: [...], std: [...], count: [...]}
 // Numbers are written with 17 significant digits, so loading gives back the same doubles.

@@ -39,9 +39,25 @@ Eigen::Quaterniond Read6D(const double* in) {
   return SixDToQuaternion(v);
 }
 
-Status CheckMotion(const Skeleton& skeleton, const Motion& motion) {
+// Cheap structural check (Skeleton::Validate does the full one once, at build time).
+Status CheckSkeleton(const Skeleton& skeleton) {
   const int joints = skeleton.num_joints();
   if (joints == 0) return Status::Error("skeleton has no joints");
+  if (skeleton.parents.size() != static_cast<size_t>(joints) ||
+      skeleton.offsets.size() != static_cast<size_t>(joints) || skeleton.parents[0] != -1) {
+    return Status::Error("skeleton arrays are inconsistent (names, parents, offsets, root)");
+  }
+  for (int j = 1; j < joints; ++j) {
+    if (skeleton.parents[j] < 0 || skeleton.parents[j] >= j) {
+      return Status::Error("joint '" + skeleton.names[j] + "' must have a parent listed before it");
+    }
+  }
+  return Status::Ok();
+}
+
+Status CheckMotion(const Skeleton& skeleton, const Motion& motion) {
+  if (Status s = CheckSkeleton(skeleton); !s.ok()) return s;
+  const int joints = skeleton.num_joints();
   if (motion.num_joints != joints) {
     return Status::Error("motion has " + std::to_string(motion.num_joints) +
                          " joints, skeleton has " + std::to_string(joints));
@@ -237,8 +253,8 @@ OutputFeatures DynamicToOutput(const DynamicFeatures& dynamic) {
 
 Result<Motion> OutputToMotion(const Skeleton& skeleton, const OutputFeatures& output,
                               const RootStart& start) {
+  if (Status s = CheckSkeleton(skeleton); !s.ok()) return s;
   const int joints = skeleton.num_joints();
-  if (joints == 0) return Status::Error("skeleton has no joints");
   if (output.dim != kOutputFeatureDim) {
     return Status::Error("output features have " + std::to_string(output.dim) + " values per joint, expected " +
                          std::to_string(kOutputFeatureDim));
@@ -291,7 +307,10 @@ std::vector<bool> AnimatedTranslationJoints(const Skeleton& skeleton, const Moti
                                             double tolerance) {
   const int joints = skeleton.num_joints();
   std::vector<bool> animated(joints, false);
-  if (motion.num_joints != joints) return animated;
+  if (motion.num_joints != joints ||
+      motion.translations.size() != static_cast<size_t>(std::max(motion.num_frames, 0)) * joints) {
+    return animated;
+  }
   for (int t = 0; t < motion.num_frames; ++t) {
     for (int j = 1; j < joints; ++j) {
       if (!animated[j] && (motion.translation(t, j) - skeleton.offsets[j]).norm() > tolerance) {

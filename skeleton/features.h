@@ -28,7 +28,7 @@ namespace anyrig {
 // x   [6, 9)   joint world position in the facing frame of frame t.
 // vq  [9, 15)  6D of R_{t-1}^-1 R_t (local rotations, root's full rotation); frame 0: identity.
 // vx  [15, 18) H_t^-1 (p_t - p_{t-1}) * fps; frame 0: H_0^-1 (p_1 - p_0) * fps (0 if T == 1).
-// r   [18, 22) root only, zero elsewhere: [theta_t - theta_{t-1} wrapped to (-pi, pi],
+// r   [18, 22) root only, zero elsewhere: [theta_t - theta_{t-1} wrapped to [-pi, pi],
 //              x and z of H_{t-1}^-1 (g_t - g_{t-1}) with g = root on the ground, root y];
 //              frame 0: [0, 0, 0, root y] (the start pose is passed to the inverse instead).
 // c   [22, 23) contact: 1 when y < contact_height * height and |p_t - p_{t-1}| * fps <

@@ -57,7 +57,7 @@ TEST(FeatureStatsTest, KnownMeanAndStdWithMasks) {
   EXPECT_DOUBLE_EQ(s.dynamic_std[kFeatureX], std::sqrt(35.0 / 12.0));
   EXPECT_EQ(s.dynamic_count[kFeatureX], 6.0);
   EXPECT_DOUBLE_EQ(s.dynamic_mean[kFeatureC], 0.5);
-  EXPECT_EQ(s.dynamic_std[kFeatureC], 0.01);  // the floor
+  EXPECT_EQ(s.dynamic_std[kFeatureC], 1e-3);  // the floor
   EXPECT_EQ(s.dynamic_count[kFeatureR + 3], 3.0);
   EXPECT_DOUBLE_EQ(s.dynamic_mean[kFeatureR + 3], 1.0);
   EXPECT_DOUBLE_EQ(s.dynamic_std[kFeatureR + 3], std::sqrt(2.0));
@@ -209,8 +209,8 @@ TEST(FeatureStatsTest, StrictLoadingNamesTheKey) {
       {"mean: [", "mean: [1, ", "dynamic.mean: has 27 values, expected 26"},
       {"channels: [q0", "channels: [qq", "dynamic.channels[0]: expected 'q0'"},
       {"count: [", "count: {a: 1}\n  unused: [", "dynamic.unused: unknown key"},
-      {"std_floor: 0.01", "std_floor: 0", "std_floor: must be positive"},
-      {"std_floor: 0.01", "std_floor: .inf", "std_floor: expected a finite number"},
+      {"std_floor: 0.001", "std_floor: 0", "std_floor: must be positive"},
+      {"std_floor: 0.001", "std_floor: .inf", "std_floor: expected a finite number"},
       {"version: 1", "version: [1", "stats.yaml:"},
   };
   for (const Case& c : cases) {

@@ -393,6 +393,12 @@ TEST(FeaturesTest, EmptyMotionAndShapeErrors) {
   ASSERT_FALSE(wrong.ok());
   EXPECT_NE(wrong.status().message().find("joints"), std::string::npos);
 
+  Skeleton broken = other;
+  broken.parents[1] = 2;  // a parent listed after its child
+  Result<DynamicFeatures> cycle = ComputeDynamicFeatures(broken, Motion::RestPose(other, 3, 30.0));
+  ASSERT_FALSE(cycle.ok());
+  EXPECT_NE(cycle.status().message().find("'j1'"), std::string::npos);
+
   Motion bad_fps = Motion::RestPose(rig, 3, 30.0);
   bad_fps.fps = 0.0;
   EXPECT_FALSE(ComputeDynamicFeatures(rig, bad_fps).ok());
