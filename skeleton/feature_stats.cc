@@ -1,13 +1,13 @@
 #include "skeleton/feature_stats.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <set>
 #include <sstream>
-
-#include <yaml-cpp/yaml.h>
 
 namespace anyrig {
 namespace {
@@ -35,7 +35,8 @@ constexpr int kOutputToDynamic[kOutputFeatureDim] = {
     kFeatureR + 1, kFeatureR + 2, kFeatureR + 3, kFeatureC};
 
 Status CheckStatsShape(const FeatureStats& stats) {
-  if (stats.dynamic_mean.size() != kDynamicFeatureDim || stats.dynamic_std.size() != kDynamicFeatureDim) {
+  if (stats.dynamic_mean.size() != kDynamicFeatureDim ||
+      stats.dynamic_std.size() != kDynamicFeatureDim) {
     return Status::Error("feature stats must hold 26 dynamic means and stds");
   }
   return Status::Ok();
@@ -47,15 +48,17 @@ Status Apply(const FeatureStats& stats, const std::vector<bool>& animated_transl
              const int* channel_map, int dim, bool inverse, FrameJointArray* a) {
   if (Status s = CheckStatsShape(stats); !s.ok()) return s;
   if (a->dim != dim) {
-    return Status::Error("features have " + std::to_string(a->dim) + " values per joint, expected " +
-                         std::to_string(dim));
+    return Status::Error("features have " + std::to_string(a->dim) +
+                         " values per joint, expected " + std::to_string(dim));
   }
   if (a->values.size() != static_cast<size_t>(a->num_frames) * a->num_joints * dim) {
     return Status::Error("feature array size does not match its frames x joints x dim");
   }
-  if (!animated_translation.empty() && static_cast<int>(animated_translation.size()) != a->num_joints) {
-    return Status::Error("animated-translation mask has " + std::to_string(animated_translation.size()) +
-                         " entries, features have " + std::to_string(a->num_joints) + " joints");
+  if (!animated_translation.empty() &&
+      static_cast<int>(animated_translation.size()) != a->num_joints) {
+    return Status::Error("animated-translation mask has " +
+                         std::to_string(animated_translation.size()) + " entries, features have " +
+                         std::to_string(a->num_joints) + " joints");
   }
   for (int t = 0; t < a->num_frames; ++t) {
     for (int j = 0; j < a->num_joints; ++j) {
@@ -107,7 +110,8 @@ class StrictReader {
     return Status::Error(name_ + ": " + key + ": " + what);
   }
 
-  Status CheckKeys(const YAML::Node& map, const std::string& path, const std::set<std::string>& allowed) const {
+  Status CheckKeys(const YAML::Node& map, const std::string& path,
+                   const std::set<std::string>& allowed) const {
     const std::string where = path.empty() ? "top level" : path;
     if (!map.IsMap()) return Error(where, "expected a mapping");
     for (const auto& item : map) {
@@ -129,10 +133,13 @@ class StrictReader {
     return value;
   }
 
-  Result<std::vector<double>> Numbers(const YAML::Node& node, const std::string& key, size_t size) const {
-    if (!node.IsSequence()) return Error(key, "expected a list of " + std::to_string(size) + " numbers");
+  Result<std::vector<double>> Numbers(const YAML::Node& node, const std::string& key,
+                                      size_t size) const {
+    if (!node.IsSequence())
+      return Error(key, "expected a list of " + std::to_string(size) + " numbers");
     if (node.size() != size) {
-      return Error(key, "has " + std::to_string(node.size()) + " values, expected " + std::to_string(size));
+      return Error(
+          key, "has " + std::to_string(node.size()) + " values, expected " + std::to_string(size));
     }
     std::vector<double> out;
     for (size_t i = 0; i < size; ++i) {
@@ -144,12 +151,14 @@ class StrictReader {
   }
 
   // Reads one channel block into mean/std/count after checking its channel names.
-  Status Block(const YAML::Node& node, const std::string& key, const std::vector<std::string>& names,
-               std::vector<double>* mean, std::vector<double>* std, std::vector<double>* count) const {
+  Status Block(const YAML::Node& node, const std::string& key,
+               const std::vector<std::string>& names, std::vector<double>* mean,
+               std::vector<double>* std, std::vector<double>* count) const {
     if (Status s = CheckKeys(node, key, {"channels", "mean", "std", "count"}); !s.ok()) return s;
     const YAML::Node channels = node["channels"];
     if (!channels.IsSequence() || channels.size() != names.size()) {
-      return Error(key + ".channels", "expected the " + std::to_string(names.size()) + " channel names");
+      return Error(key + ".channels",
+                   "expected the " + std::to_string(names.size()) + " channel names");
     }
     for (size_t i = 0; i < names.size(); ++i) {
       if (!channels[i].IsScalar() || channels[i].Scalar() != names[i]) {
@@ -163,8 +172,10 @@ class StrictReader {
     Result<std::vector<double>> c = Numbers(node["count"], key + ".count", names.size());
     if (!c.ok()) return c.status();
     for (size_t i = 0; i < names.size(); ++i) {
-      if (!((*s)[i] > 0.0)) return Error(key + ".std[" + std::to_string(i) + "]", "must be positive");
-      if ((*c)[i] < 0.0) return Error(key + ".count[" + std::to_string(i) + "]", "must not be negative");
+      if (!((*s)[i] > 0.0))
+        return Error(key + ".std[" + std::to_string(i) + "]", "must be positive");
+      if ((*c)[i] < 0.0)
+        return Error(key + ".count[" + std::to_string(i) + "]", "must not be negative");
     }
     *mean = std::move(*m);
     *std = std::move(*s);
@@ -202,16 +213,19 @@ void FeatureStatsAccumulator::Moments::Merge(const Moments& other) {
 FeatureStatsAccumulator::FeatureStatsAccumulator()
     : dynamic_(kDynamicFeatureDim), static_(kStaticFeatureDim) {}
 
-Status FeatureStatsAccumulator::AddClip(const DynamicFeatures& f, const std::vector<bool>& animated_translation) {
+Status FeatureStatsAccumulator::AddClip(const DynamicFeatures& f,
+                                        const std::vector<bool>& animated_translation) {
   if (f.dim != kDynamicFeatureDim) {
-    return Status::Error("features have " + std::to_string(f.dim) + " values per joint, expected 26");
+    return Status::Error("features have " + std::to_string(f.dim) +
+                         " values per joint, expected 26");
   }
   if (f.values.size() != static_cast<size_t>(f.num_frames) * f.num_joints * kDynamicFeatureDim) {
     return Status::Error("feature array size does not match its frames x joints x 26");
   }
   if (static_cast<int>(animated_translation.size()) != f.num_joints) {
-    return Status::Error("animated-translation mask has " + std::to_string(animated_translation.size()) +
-                         " entries, features have " + std::to_string(f.num_joints) + " joints");
+    return Status::Error("animated-translation mask has " +
+                         std::to_string(animated_translation.size()) + " entries, features have " +
+                         std::to_string(f.num_joints) + " joints");
   }
   // Two passes over the clip (mean, then squared deviations), merged into the totals.
   double count[kDynamicFeatureDim] = {}, sum[kDynamicFeatureDim] = {}, m2[kDynamicFeatureDim] = {};
@@ -267,8 +281,8 @@ void FeatureStatsAccumulator::Merge(const FeatureStatsAccumulator& other) {
 FeatureStats FeatureStatsAccumulator::Finish(const FeatureStatsOptions& options) const {
   FeatureStats stats;
   stats.std_floor = options.std_floor;
-  auto finish = [&](const std::vector<Moments>& moments, std::vector<double>* mean, std::vector<double>* std,
-                    std::vector<double>* count) {
+  auto finish = [&](const std::vector<Moments>& moments, std::vector<double>* mean,
+                    std::vector<double>* std, std::vector<double>* count) {
     for (const Moments& m : moments) {
       count->push_back(m.count);
       if (m.count == 0.0) {
@@ -291,7 +305,8 @@ std::string FeatureStatsToYaml(const FeatureStats& stats) {
   out << YAML::Key << "format" << YAML::Value << kFormat;
   out << YAML::Key << "version" << YAML::Value << kVersion;
   out << YAML::Key << "std_floor" << YAML::Value << FormatDouble(stats.std_floor);
-  EmitBlock(&out, "dynamic", DynamicNames(), stats.dynamic_mean, stats.dynamic_std, stats.dynamic_count);
+  EmitBlock(&out, "dynamic", DynamicNames(), stats.dynamic_mean, stats.dynamic_std,
+            stats.dynamic_count);
   EmitBlock(&out, "static", StaticNames(), stats.static_mean, stats.static_std, stats.static_count);
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
@@ -305,7 +320,9 @@ Result<FeatureStats> FeatureStatsFromYaml(const std::string& text, const std::st
     return Status::Error(name + ":" + std::to_string(e.mark.line + 1) + ": invalid YAML: " + e.msg);
   }
   const StrictReader reader(name);
-  if (Status s = reader.CheckKeys(root, "", {"format", "version", "std_floor", "dynamic", "static"}); !s.ok()) {
+  if (Status s =
+          reader.CheckKeys(root, "", {"format", "version", "std_floor", "dynamic", "static"});
+      !s.ok()) {
     return s;
   }
   if (!root["format"].IsScalar() || root["format"].Scalar() != kFormat) {
@@ -314,8 +331,8 @@ Result<FeatureStats> FeatureStatsFromYaml(const std::string& text, const std::st
   Result<double> version = reader.Number(root["version"], "version");
   if (!version.ok()) return version.status();
   if (*version != kVersion) {
-    return reader.Error("version", "unsupported version " + root["version"].Scalar() + " (this build reads " +
-                                       std::to_string(kVersion) + ")");
+    return reader.Error("version", "unsupported version " + root["version"].Scalar() +
+                                       " (this build reads " + std::to_string(kVersion) + ")");
   }
   FeatureStats stats;
   Result<double> floor = reader.Number(root["std_floor"], "std_floor");
@@ -327,8 +344,8 @@ Result<FeatureStats> FeatureStatsFromYaml(const std::string& text, const std::st
       !s.ok()) {
     return s;
   }
-  if (Status s = reader.Block(root["static"], "static", StaticNames(), &stats.static_mean, &stats.static_std,
-                              &stats.static_count);
+  if (Status s = reader.Block(root["static"], "static", StaticNames(), &stats.static_mean,
+                              &stats.static_std, &stats.static_count);
       !s.ok()) {
     return s;
   }
@@ -337,8 +354,10 @@ Result<FeatureStats> FeatureStatsFromYaml(const std::string& text, const std::st
 
 Status SaveFeatureStats(const std::string& path, const FeatureStats& stats) {
   if (Status s = CheckStatsShape(stats); !s.ok()) return s.WithPrefix(path);
-  if (stats.static_mean.size() != kStaticFeatureDim || stats.static_std.size() != kStaticFeatureDim ||
-      stats.dynamic_count.size() != kDynamicFeatureDim || stats.static_count.size() != kStaticFeatureDim) {
+  if (stats.static_mean.size() != kStaticFeatureDim ||
+      stats.static_std.size() != kStaticFeatureDim ||
+      stats.dynamic_count.size() != kDynamicFeatureDim ||
+      stats.static_count.size() != kStaticFeatureDim) {
     return Status::Error(path + ": feature stats arrays have the wrong sizes");
   }
   const std::string temporary = path + ".tmp";
@@ -369,15 +388,15 @@ Result<FeatureStats> LoadFeatureStats(const std::string& path) {
 
 Status NormalizeDynamic(const FeatureStats& stats, const std::vector<bool>& animated_translation,
                         DynamicFeatures* features) {
-  static constexpr int kIdentity[kDynamicFeatureDim] = {0,  1,  2,  3,  4,  5,  6,  7,  8,  9,  10, 11, 12,
-                                                         13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25};
+  static constexpr int kIdentity[kDynamicFeatureDim] = {
+      0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25};
   return Apply(stats, animated_translation, kIdentity, kDynamicFeatureDim, false, features);
 }
 
 Status DenormalizeDynamic(const FeatureStats& stats, const std::vector<bool>& animated_translation,
                           DynamicFeatures* features) {
-  static constexpr int kIdentity[kDynamicFeatureDim] = {0,  1,  2,  3,  4,  5,  6,  7,  8,  9,  10, 11, 12,
-                                                         13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25};
+  static constexpr int kIdentity[kDynamicFeatureDim] = {
+      0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25};
   return Apply(stats, animated_translation, kIdentity, kDynamicFeatureDim, true, features);
 }
 
@@ -391,8 +410,10 @@ Status DenormalizeOutput(const FeatureStats& stats, const std::vector<bool>& ani
   return Apply(stats, animated_translation, kOutputToDynamic, kOutputFeatureDim, true, features);
 }
 
-Result<std::vector<double>> NormalizedStaticInput(const FeatureStats& stats, const StaticFeatures& rig) {
-  if (stats.static_mean.size() != kStaticFeatureDim || stats.static_std.size() != kStaticFeatureDim) {
+Result<std::vector<double>> NormalizedStaticInput(const FeatureStats& stats,
+                                                  const StaticFeatures& rig) {
+  if (stats.static_mean.size() != kStaticFeatureDim ||
+      stats.static_std.size() != kStaticFeatureDim) {
     return Status::Error("feature stats must hold 6 static means and stds");
   }
   if (rig.global_position.size() != 3 * static_cast<size_t>(rig.num_joints) ||
@@ -403,7 +424,8 @@ Result<std::vector<double>> NormalizedStaticInput(const FeatureStats& stats, con
   for (int j = 0; j < rig.num_joints; ++j) {
     for (int c = 0; c < kStaticFeatureDim; ++c) {
       const double v = c < 3 ? rig.global_position[3 * j + c] : rig.local_offset[3 * j + c - 3];
-      out[static_cast<size_t>(j) * kStaticFeatureDim + c] = (v - stats.static_mean[c]) / stats.static_std[c];
+      out[static_cast<size_t>(j) * kStaticFeatureDim + c] =
+          (v - stats.static_mean[c]) / stats.static_std[c];
     }
   }
   return out;

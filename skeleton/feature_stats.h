@@ -71,7 +71,8 @@ std::string FeatureStatsToYaml(const FeatureStats& stats);
 // Strict: a missing, unknown or mis-sized key, a non-number, a channel list that differs, or
 // a std that is not positive is an error naming the key (e.g. "dynamic.std[4]").
 // `name` prefixes messages (a file path).
-Result<FeatureStats> FeatureStatsFromYaml(const std::string& text, const std::string& name = "feature stats");
+Result<FeatureStats> FeatureStatsFromYaml(const std::string& text,
+                                          const std::string& name = "feature stats");
 // Writes a temporary file next to `path` and renames it.
 Status SaveFeatureStats(const std::string& path, const FeatureStats& stats);
 Result<FeatureStats> LoadFeatureStats(const std::string& path);
@@ -91,6 +92,7 @@ Status DenormalizeOutput(const FeatureStats& stats, const std::vector<bool>& ani
                          OutputFeatures* features);
 // [J, 6] normalised [X_g, X_l] per joint: the input of the static projection.
 // Errors when the stats or the rig arrays have the wrong sizes.
-Result<std::vector<double>> NormalizedStaticInput(const FeatureStats& stats, const StaticFeatures& rig);
+Result<std::vector<double>> NormalizedStaticInput(const FeatureStats& stats,
+                                                  const StaticFeatures& rig);
 
 }  // namespace anyrig

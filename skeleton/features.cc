@@ -65,9 +65,10 @@ Status CheckMotion(const Skeleton& skeleton, const Motion& motion) {
   if (motion.num_frames < 0) return Status::Error("motion has a negative frame count");
   const size_t expected = static_cast<size_t>(motion.num_frames) * joints;
   if (motion.rotations.size() != expected || motion.translations.size() != expected) {
-    return Status::Error("motion arrays hold " + std::to_string(motion.rotations.size()) + " rotations and " +
-                         std::to_string(motion.translations.size()) + " translations, expected " +
-                         std::to_string(expected) + " (frames x joints)");
+    return Status::Error("motion arrays hold " + std::to_string(motion.rotations.size()) +
+                         " rotations and " + std::to_string(motion.translations.size()) +
+                         " translations, expected " + std::to_string(expected) +
+                         " (frames x joints)");
   }
   if (!(motion.fps > 0.0) || !std::isfinite(motion.fps)) {
     return Status::Error("motion fps must be positive, got " + std::to_string(motion.fps));
@@ -79,8 +80,8 @@ Status CheckMotion(const Skeleton& skeleton, const Motion& motion) {
 
 const char* DynamicChannelName(int channel) {
   static const char* const kNames[kDynamicFeatureDim] = {
-      "q0",  "q1",  "q2",  "q3",  "q4",  "q5",  "x0", "x1", "x2", "vq0", "vq1", "vq2", "vq3",
-      "vq4", "vq5", "vx0", "vx1", "vx2", "r0",  "r1", "r2", "r3", "c",   "t0",  "t1",  "t2"};
+      "q0",  "q1",  "q2",  "q3",  "q4",  "q5", "x0", "x1", "x2", "vq0", "vq1", "vq2", "vq3",
+      "vq4", "vq5", "vx0", "vx1", "vx2", "r0", "r1", "r2", "r3", "c",   "t0",  "t1",  "t2"};
   return channel >= 0 && channel < kDynamicFeatureDim ? kNames[channel] : "?";
 }
 
@@ -139,11 +140,14 @@ Status FeatureExtractor::Extract(const Skeleton& skeleton, const Motion& motion,
     Eigen::Vector3d* position = world_position_.data() + static_cast<size_t>(t & 1) * joints;
     const Eigen::Vector3d* previous_position =
         world_position_.data() + static_cast<size_t>((t + 1) & 1) * joints;
-    Eigen::Quaterniond* local_rotation = local_rotation_.data() + static_cast<size_t>(t & 1) * joints;
+    Eigen::Quaterniond* local_rotation =
+        local_rotation_.data() + static_cast<size_t>(t & 1) * joints;
     const Eigen::Quaterniond* previous_rotation =
         local_rotation_.data() + static_cast<size_t>((t + 1) & 1) * joints;
-    const Eigen::Quaterniond* source_rotation = motion.rotations.data() + static_cast<size_t>(t) * joints;
-    const Eigen::Vector3d* local_translation = motion.translations.data() + static_cast<size_t>(t) * joints;
+    const Eigen::Quaterniond* source_rotation =
+        motion.rotations.data() + static_cast<size_t>(t) * joints;
+    const Eigen::Vector3d* local_translation =
+        motion.translations.data() + static_cast<size_t>(t) * joints;
 
     // Forward kinematics of this frame.
     for (int j = 0; j < joints; ++j) local_rotation[j] = source_rotation[j].normalized();
@@ -201,7 +205,8 @@ Status FeatureExtractor::Extract(const Skeleton& skeleton, const Motion& motion,
           f0[kFeatureVx + 0] = v0.x();
           f0[kFeatureVx + 1] = v0.y();
           f0[kFeatureVx + 2] = v0.z();
-          f0[kFeatureC] = (previous_position[j].y() < contact_height && speed < contact_speed) ? 1.0 : 0.0;
+          f0[kFeatureC] =
+              (previous_position[j].y() < contact_height && speed < contact_speed) ? 1.0 : 0.0;
         }
       }
     } else if (frames == 1) {
@@ -256,8 +261,8 @@ Result<Motion> OutputToMotion(const Skeleton& skeleton, const OutputFeatures& ou
   if (Status s = CheckSkeleton(skeleton); !s.ok()) return s;
   const int joints = skeleton.num_joints();
   if (output.dim != kOutputFeatureDim) {
-    return Status::Error("output features have " + std::to_string(output.dim) + " values per joint, expected " +
-                         std::to_string(kOutputFeatureDim));
+    return Status::Error("output features have " + std::to_string(output.dim) +
+                         " values per joint, expected " + std::to_string(kOutputFeatureDim));
   }
   if (output.num_joints != joints) {
     return Status::Error("output features have " + std::to_string(output.num_joints) +
@@ -327,7 +332,8 @@ Status FoldTranslationsIntoParents(const Skeleton& skeleton,
   if (Status s = CheckMotion(skeleton, *motion); !s.ok()) return s;
   const int joints = skeleton.num_joints();
   if (static_cast<int>(has_translation_channel.size()) != joints) {
-    return Status::Error("translation channel mask has " + std::to_string(has_translation_channel.size()) +
+    return Status::Error("translation channel mask has " +
+                         std::to_string(has_translation_channel.size()) +
                          " entries, skeleton has " + std::to_string(joints) + " joints");
   }
   std::vector<Eigen::Quaterniond> delta(joints);  // [J] rotation added on the joint's right

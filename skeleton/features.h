@@ -13,10 +13,9 @@
 //                     so a vector v in the world is H_t^-1 v in the facing frame.
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <vector>
 
 #include "skeleton/skeleton.h"
 #include "skeleton/status.h"
@@ -74,7 +73,9 @@ struct FrameJointArray {
   double fps = 30.0;
   std::vector<double> values;  // [T, J, dim]
 
-  double* at(int t, int j) { return values.data() + (static_cast<size_t>(t) * num_joints + j) * dim; }
+  double* at(int t, int j) {
+    return values.data() + (static_cast<size_t>(t) * num_joints + j) * dim;
+  }
   const double* at(int t, int j) const {
     return values.data() + (static_cast<size_t>(t) * num_joints + j) * dim;
   }
@@ -86,7 +87,7 @@ using OutputFeatures = FrameJointArray;   // dim == kOutputFeatureDim
 
 // Where the integration of r starts: the heading and ground position of the root at frame 0.
 struct RootStart {
-  double heading = 0.0;                                // radians, theta_0
+  double heading = 0.0;                                 // radians, theta_0
   Eigen::Vector2d ground_xz = Eigen::Vector2d::Zero();  // root x and z at frame 0
 };
 
@@ -134,7 +135,8 @@ Result<Motion> OutputToMotion(const Skeleton& skeleton, const OutputFeatures& ou
                               const RootStart& start = {});
 
 // Joints (root excluded) whose local translation leaves the rest OFFSET by more than
-// `tolerance` (motion length units) in some frame: the ones whose `t` carries motion. [J]
+// `tolerance` (motion length units; 0.01 = 1% of a canonical rig's height) in some frame:
+// the ones whose `t` carries motion, the mask the statistics count t over. [J]
 std::vector<bool> AnimatedTranslationJoints(const Skeleton& skeleton, const Motion& motion,
                                             double tolerance);
 
@@ -162,9 +164,9 @@ struct StaticFeatures {
   std::vector<int> depth;               // [J] topological depth, root 0
   // Directed edges, 2 per bone: edge 2k = parent -> child, 2k+1 = child -> parent, for the
   // k-th non-root joint in index order.
-  std::vector<int> edge_source;         // [E]
-  std::vector<int> edge_target;         // [E]
-  std::vector<double> edge_features;    // [E, 2]
+  std::vector<int> edge_source;       // [E]
+  std::vector<int> edge_target;       // [E]
+  std::vector<double> edge_features;  // [E, 2]
 
   int num_edges() const { return static_cast<int>(edge_source.size()); }
 };

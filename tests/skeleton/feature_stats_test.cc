@@ -1,14 +1,14 @@
 #include "skeleton/feature_stats.h"
 
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
-#include <unistd.h>
 
 #include "skeleton/features.h"
 
@@ -22,7 +22,8 @@ DynamicFeatures RandomFeatures(std::mt19937* rng, int frames, int joints) {
   f.Reset(frames, joints, kDynamicFeatureDim, 20.0);
   for (int t = 0; t < frames; ++t) {
     for (int j = 0; j < joints; ++j) {
-      for (int c = 0; c < kDynamicFeatureDim; ++c) f.at(t, j)[c] = 0.1 * c + (1.0 + 0.2 * c) * normal(*rng);
+      for (int c = 0; c < kDynamicFeatureDim; ++c)
+        f.at(t, j)[c] = 0.1 * c + (1.0 + 0.2 * c) * normal(*rng);
     }
   }
   return f;
@@ -42,7 +43,7 @@ TEST(FeatureStatsTest, KnownMeanAndStdWithMasks) {
     for (int t = 0; t < f->num_frames; ++t) {
       for (int j = 0; j < 2; ++j) {
         f->at(t, j)[kFeatureX] = value++;
-        f->at(t, j)[kFeatureC] = 0.5;                   // constant: std floored
+        f->at(t, j)[kFeatureC] = 0.5;                      // constant: std floored
         f->at(t, j)[kFeatureR + 3] = j == 0 ? 0.0 : 99.0;  // non-root r must be ignored
         f->at(t, j)[kFeatureT] = j == 1 ? 2.0 * t : 50.0;  // root t ignored, joint 1 animated
       }
@@ -131,9 +132,9 @@ TEST(FeatureStatsTest, StaticStatsOverRigs) {
   acc.AddRig(other);
   const FeatureStats s = acc.Finish();
   EXPECT_EQ(s.static_count[0], 3.0);
-  EXPECT_DOUBLE_EQ(s.static_mean[0], 5.0 / 3.0);                                    // Xg x: 0, 1, 4
+  EXPECT_DOUBLE_EQ(s.static_mean[0], 5.0 / 3.0);  // Xg x: 0, 1, 4
   EXPECT_DOUBLE_EQ(s.static_std[0], std::sqrt((25.0 + 4.0 + 49.0) / 9.0 / 3.0));
-  EXPECT_DOUBLE_EQ(s.static_mean[5], 1.0);                                          // Xl z: 0, 3, 0
+  EXPECT_DOUBLE_EQ(s.static_mean[5], 1.0);  // Xl z: 0, 3, 0
   EXPECT_DOUBLE_EQ(s.static_std[5], std::sqrt(2.0));
 
   Result<std::vector<double>> input = NormalizedStaticInput(s, rig);
@@ -169,7 +170,8 @@ TEST(FeatureStatsTest, YamlRoundTripIsExact) {
   EXPECT_EQ(back->static_std, s.static_std);
   EXPECT_EQ(back->std_floor, s.std_floor);
 
-  const std::string dir = testing::TempDir() + "/anyrig_feature_stats_" + std::to_string(::getpid());
+  const std::string dir =
+      testing::TempDir() + "/anyrig_feature_stats_" + std::to_string(::getpid());
   std::filesystem::create_directories(dir);
   const std::string path = dir + "/stats.yaml";
   ASSERT_TRUE(SaveFeatureStats(path, s).ok());
@@ -186,7 +188,8 @@ TEST(FeatureStatsTest, YamlRoundTripIsExact) {
 }
 
 // Replaces the first occurrence of `from` in the YAML of `stats` and loads it.
-Status LoadEdited(const std::string& from, const std::string& to, const FeatureStats& stats = SomeStats()) {
+Status LoadEdited(const std::string& from, const std::string& to,
+                  const FeatureStats& stats = SomeStats()) {
   std::string yaml = FeatureStatsToYaml(stats);
   const size_t at = yaml.find(from);
   EXPECT_NE(at, std::string::npos) << from;
@@ -289,7 +292,8 @@ TEST(FeatureStatsTest, NormalizeDenormalizeAndMasks) {
       for (int c = 0; c < kDynamicFeatureDim; ++c) {
         const bool masked = (c >= kFeatureR && c < kFeatureR + 4 && j != 0) ||
                             (c >= kFeatureT && (j == 0 || !mask[j]));
-        EXPECT_NEAR(back.at(t, j)[c], masked ? 0.0 : f.at(t, j)[c], 1e-12) << t << " " << j << " " << c;
+        EXPECT_NEAR(back.at(t, j)[c], masked ? 0.0 : f.at(t, j)[c], 1e-12)
+            << t << " " << j << " " << c;
       }
       for (int k = 0; k < kOutputFeatureDim; ++k) {
         const bool masked = (k >= kOutputR && k < kOutputR + 4 && j != 0) ||

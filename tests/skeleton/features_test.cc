@@ -1,5 +1,7 @@
 #include "skeleton/features.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -8,8 +10,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "skeleton/bvh.h"
 #include "skeleton/canonical.h"
@@ -39,7 +39,9 @@ Skeleton MakeSkeleton(const std::vector<int>& parents, const std::vector<Vector3
   return s;
 }
 
-Quaterniond Yaw(double radians) { return Quaterniond(Eigen::AngleAxisd(radians, Vector3d::UnitY())); }
+Quaterniond Yaw(double radians) {
+  return Quaterniond(Eigen::AngleAxisd(radians, Vector3d::UnitY()));
+}
 
 // Largest world-position distance between two motions of one rig.
 double MaxPositionError(const Skeleton& skeleton, const Motion& a, const Motion& b) {
@@ -55,10 +57,12 @@ double MaxPositionError(const Skeleton& skeleton, const Motion& a, const Motion&
   return worst;
 }
 
-Motion RoundTrip(const Skeleton& skeleton, const Motion& motion, const FeatureOptions& options = {}) {
+Motion RoundTrip(const Skeleton& skeleton, const Motion& motion,
+                 const FeatureOptions& options = {}) {
   Result<DynamicFeatures> features = ComputeDynamicFeatures(skeleton, motion, options);
   EXPECT_TRUE(features.ok()) << features.status().message();
-  Result<Motion> back = OutputToMotion(skeleton, DynamicToOutput(*features), MotionRootStart(motion));
+  Result<Motion> back =
+      OutputToMotion(skeleton, DynamicToOutput(*features), MotionRootStart(motion));
   EXPECT_TRUE(back.ok()) << back.status().message();
   return *back;
 }
@@ -162,7 +166,8 @@ TEST(FeaturesTest, HeadingIsYawEquivariantAndFiniteWhenRootPointsUpOrDown) {
   std::mt19937 rng(11);
   std::normal_distribution<double> normal;
   for (int i = 0; i < 200; ++i) {
-    const Quaterniond q = Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
+    const Quaterniond q =
+        Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
     const double yaw = 3.0 * normal(rng);
     const double a = FrameHeading(Yaw(yaw) * q), b = FrameHeading(q);
     EXPECT_NEAR(std::remainder(a - b - yaw, 2 * M_PI), 0.0, 1e-9);
@@ -181,14 +186,17 @@ TEST(FeaturesTest, HeadingIsYawEquivariantAndFiniteWhenRootPointsUpOrDown) {
       previous = h;
     }
   }
-  EXPECT_NEAR(FrameHeading(Yaw(0.5) * Quaterniond(Eigen::AngleAxisd(M_PI / 2, Vector3d::UnitX()))), 0.5, 1e-12);
-  EXPECT_NEAR(FrameHeading(Yaw(0.5) * Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Vector3d::UnitX()))), 0.5, 1e-12);
+  EXPECT_NEAR(FrameHeading(Yaw(0.5) * Quaterniond(Eigen::AngleAxisd(M_PI / 2, Vector3d::UnitX()))),
+              0.5, 1e-12);
+  EXPECT_NEAR(FrameHeading(Yaw(0.5) * Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Vector3d::UnitX()))),
+              0.5, 1e-12);
 }
 
 TEST(FeaturesTest, ContactOnRestingFootOnly) {
   // Root high up, three feet: resting on the ground, lifted, sliding on the ground.
-  const Skeleton rig = MakeSkeleton({-1, 0, 0, 0}, {Vector3d::Zero(), Vector3d(0, -0.98, 0),
-                                                    Vector3d(0.2, -0.7, 0), Vector3d(-0.2, -0.98, 0)});
+  const Skeleton rig = MakeSkeleton(
+      {-1, 0, 0, 0},
+      {Vector3d::Zero(), Vector3d(0, -0.98, 0), Vector3d(0.2, -0.7, 0), Vector3d(-0.2, -0.98, 0)});
   const double fps = 30.0;
   Motion m = Motion::RestPose(rig, 4, fps);
   for (int t = 0; t < 4; ++t) {
@@ -225,7 +233,8 @@ TEST(FeaturesTest, ContactOnRestingFootOnly) {
 }
 
 TEST(FeaturesTest, TranslationFeatureOnlyWhereAnimated) {
-  const Skeleton rig = MakeSkeleton({-1, 0, 1}, {Vector3d::Zero(), Vector3d(0, 0.3, 0), Vector3d(0, 0.3, 0)});
+  const Skeleton rig =
+      MakeSkeleton({-1, 0, 1}, {Vector3d::Zero(), Vector3d(0, 0.3, 0), Vector3d(0, 0.3, 0)});
   Motion m = Motion::RestPose(rig, 6, 24.0);
   for (int t = 0; t < 6; ++t) {
     m.translation(t, 0) = Vector3d(0.1 * t, 0.4, 0);  // root translation lives in r, not t
@@ -248,7 +257,8 @@ TEST(FeaturesTest, TranslationFeatureOnlyWhereAnimated) {
 TEST(FeaturesTest, AngularVelocityOfSteadySpin) {
   const Skeleton rig = MakeSkeleton({-1, 0}, {Vector3d::Zero(), Vector3d(0, 0.5, 0)});
   Motion m = Motion::RestPose(rig, 5, 30.0);
-  for (int t = 0; t < 5; ++t) m.rotation(t, 1) = Quaterniond(Eigen::AngleAxisd(0.07 * t, Vector3d::UnitX()));
+  for (int t = 0; t < 5; ++t)
+    m.rotation(t, 1) = Quaterniond(Eigen::AngleAxisd(0.07 * t, Vector3d::UnitX()));
   Result<DynamicFeatures> f = ComputeDynamicFeatures(rig, m);
   ASSERT_TRUE(f.ok());
   const Vector6d step = QuaternionTo6D(Quaterniond(Eigen::AngleAxisd(0.07, Vector3d::UnitX())));
@@ -291,7 +301,8 @@ RandomClip MakeRandomClip(std::mt19937* rng, int joints, int frames) {
       clip.motion.rotation(t, j) =
           Quaterniond(normal(*rng), normal(*rng), normal(*rng), normal(*rng)).normalized();
       if (animated[j]) {
-        clip.motion.translation(t, j) = offsets[j] + 0.1 * Vector3d(normal(*rng), normal(*rng), normal(*rng));
+        clip.motion.translation(t, j) =
+            offsets[j] + 0.1 * Vector3d(normal(*rng), normal(*rng), normal(*rng));
       }
     }
   }
@@ -343,12 +354,14 @@ TEST(FeaturesTest, WindowCutFromTheMiddleDecodesExactly) {
   OutputFeatures window;
   window.Reset(frames, 7, kOutputFeatureDim, all.fps);
   std::copy(all.at(first, 0), all.at(first + frames, 0), window.values.begin());
-  Result<Motion> decoded = OutputToMotion(clip.skeleton, window, MotionRootStart(clip.motion, first));
+  Result<Motion> decoded =
+      OutputToMotion(clip.skeleton, window, MotionRootStart(clip.motion, first));
   ASSERT_TRUE(decoded.ok());
   const WorldMotion a = ForwardKinematics(clip.skeleton, clip.motion);
   const WorldMotion b = ForwardKinematics(clip.skeleton, *decoded);
   for (int t = 0; t < frames; ++t) {
-    for (int j = 0; j < 7; ++j) EXPECT_LT((a.position(first + t, j) - b.position(t, j)).norm(), 1e-12);
+    for (int j = 0; j < 7; ++j)
+      EXPECT_LT((a.position(first + t, j) - b.position(t, j)).norm(), 1e-12);
   }
 }
 
@@ -388,7 +401,8 @@ TEST(FeaturesTest, EmptyMotionAndShapeErrors) {
   ASSERT_TRUE(empty.ok());
   EXPECT_TRUE(empty->values.empty());
 
-  const Skeleton other = MakeSkeleton({-1, 0, 1}, {Vector3d::Zero(), Vector3d(0, 1, 0), Vector3d(0, 1, 0)});
+  const Skeleton other =
+      MakeSkeleton({-1, 0, 1}, {Vector3d::Zero(), Vector3d(0, 1, 0), Vector3d(0, 1, 0)});
   Result<DynamicFeatures> wrong = ComputeDynamicFeatures(other, Motion::RestPose(rig, 3, 30.0));
   ASSERT_FALSE(wrong.ok());
   EXPECT_NE(wrong.status().message().find("joints"), std::string::npos);
@@ -431,8 +445,8 @@ TEST(FeaturesTest, OutputToMotionAcceptsNonOrthonormal6D) {
 }
 
 TEST(FeaturesTest, StaticFeaturesOfAChain) {
-  Skeleton rig = MakeSkeleton({-1, 0, 1, 0}, {Vector3d(5, 1, 5), Vector3d(0, 0.4, 0), Vector3d(0.1, 0.3, 0),
-                                              Vector3d(-0.2, 0, 0)});
+  Skeleton rig = MakeSkeleton({-1, 0, 1, 0}, {Vector3d(5, 1, 5), Vector3d(0, 0.4, 0),
+                                              Vector3d(0.1, 0.3, 0), Vector3d(-0.2, 0, 0)});
   const StaticFeatures s = ComputeStaticFeatures(rig);
   ASSERT_EQ(s.num_joints, 4);
   const std::vector<double> global{0, 0, 0, 0, 0.4, 0, 0.1, 0.7, 0, -0.2, 0, 0};
@@ -444,9 +458,9 @@ TEST(FeaturesTest, StaticFeaturesOfAChain) {
   EXPECT_EQ(s.edge_target, (std::vector<int>{1, 0, 2, 1, 3, 0}));
   ASSERT_EQ(s.num_edges(), 6);
   ASSERT_EQ(s.edge_features.size(), 6u * kEdgeFeatureDim);
-  EXPECT_EQ(s.edge_features[2 * 2 + 0], 2.0);       // edge 1 -> 2
+  EXPECT_EQ(s.edge_features[2 * 2 + 0], 2.0);  // edge 1 -> 2
   EXPECT_EQ(s.edge_features[2 * 2 + 1], 1.0 / 3.0);
-  EXPECT_EQ(s.edge_features[2 * 5 + 0], 1.0);       // edge 3 -> 0
+  EXPECT_EQ(s.edge_features[2 * 5 + 0], 1.0);  // edge 3 -> 0
   EXPECT_EQ(s.edge_features[2 * 5 + 1], 0.5);
 
   const StaticFeatures single = ComputeStaticFeatures(MakeSkeleton({-1}, {Vector3d(1, 2, 3)}));
@@ -457,15 +471,17 @@ TEST(FeaturesTest, StaticFeaturesOfAChain) {
 TEST(FeaturesTest, FoldTranslationKeepsBoneDirectionAndChildOrientation) {
   // Chain root -> hip -> knee -> ankle; the knee's translation is animated, the target rig
   // has no translation channel on it.
-  const Skeleton rig = MakeSkeleton({-1, 0, 1, 2, 1}, {Vector3d::Zero(), Vector3d(0.1, 0, 0), Vector3d(0, -0.4, 0),
-                                                       Vector3d(0, -0.4, 0), Vector3d(0, 0.3, 0)});
+  const Skeleton rig =
+      MakeSkeleton({-1, 0, 1, 2, 1}, {Vector3d::Zero(), Vector3d(0.1, 0, 0), Vector3d(0, -0.4, 0),
+                                      Vector3d(0, -0.4, 0), Vector3d(0, 0.3, 0)});
   std::mt19937 rng(4);
   std::normal_distribution<double> normal;
   Motion m = Motion::RestPose(rig, 5, 30.0);
   for (int t = 0; t < 5; ++t) {
     m.translation(t, 0) = Vector3d(0, 1, 0);
     for (int j = 0; j < 5; ++j) {
-      m.rotation(t, j) = Quaterniond(1.0, 0.3 * normal(rng), 0.3 * normal(rng), 0.3 * normal(rng)).normalized();
+      m.rotation(t, j) =
+          Quaterniond(1.0, 0.3 * normal(rng), 0.3 * normal(rng), 0.3 * normal(rng)).normalized();
     }
     m.translation(t, 2) = Vector3d(0.1 * normal(rng), -0.5, 0.1 * normal(rng));
   }
@@ -479,7 +495,7 @@ TEST(FeaturesTest, FoldTranslationKeepsBoneDirectionAndChildOrientation) {
     const Vector3d bone_b = b.position(t, 2) - b.position(t, 1);
     EXPECT_NEAR(bone_b.norm(), 0.4, 1e-12);
     EXPECT_NEAR(bone_a.normalized().dot(bone_b.normalized()), 1.0, 1e-12);
-    EXPECT_LT((a.position(t, 1) - b.position(t, 1)).norm(), 1e-12);  // the hip itself stays
+    EXPECT_LT((a.position(t, 1) - b.position(t, 1)).norm(), 1e-12);      // the hip itself stays
     EXPECT_LT(GeodesicAngle(a.rotation(t, 2), b.rotation(t, 2)), 1e-7);  // knee orientation kept
     EXPECT_LT(GeodesicAngle(a.rotation(t, 4), b.rotation(t, 4)), 1e-7);  // sibling orientation kept
     EXPECT_LT(GeodesicAngle(a.rotation(t, 3), b.rotation(t, 3)), 1e-7);
@@ -492,7 +508,8 @@ TEST(FeaturesTest, FoldTranslationKeepsBoneDirectionAndChildOrientation) {
 // The Bandai walk of examples/rigs in canonical form: exact round trip, and contact labels
 // that follow the gait (toes planted about half the time, hips never).
 TEST(FeaturesTest, CanonicalBandaiWalk) {
-  Result<BvhFile> bvh = ReadBvhFile(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/human_bandai_walk.bvh");
+  Result<BvhFile> bvh =
+      ReadBvhFile(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/human_bandai_walk.bvh");
   ASSERT_TRUE(bvh.ok()) << bvh.status().message();
   Result<CanonicalRig> rig = MakeCanonicalRig(bvh->skeleton, bvh->motion, RigProfile{});
   ASSERT_TRUE(rig.ok()) << rig.status().message();
@@ -551,7 +568,8 @@ double FirstFrameHeight(const Skeleton& skeleton, const Motion& motion) {
 
 TEST(FeaturesTest, RoundTripOnRealClips) {
   const std::string root = SharedData();
-  if (!std::filesystem::exists(root + "/manifest.jsonl")) GTEST_SKIP() << "no shared data at " << root;
+  if (!std::filesystem::exists(root + "/manifest.jsonl"))
+    GTEST_SKIP() << "no shared data at " << root;
   const char* files[] = {"bandai/ds1/dataset-1_bow_active_001.bvh", "cmu/02_01.bvh",
                          "quaternius/Alpaca__Gallop.bvh"};
   int clips = 0;
