@@ -1,5 +1,6 @@
 #include "skeleton/describer.h"
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -12,8 +13,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "skeleton/bvh.h"
 #include "skeleton/canonical.h"
@@ -52,11 +51,6 @@ struct RigBuilder {
   }
 };
 
-Vector3d MirrorX(Vector3d p) {
-  p.x() = -p.x();
-  return p;
-}
-
 // An upright two-legged body with arms, every joint named "Bone.NNN" (geometry only).
 RigBuilder UnnamedBiped() {
   RigBuilder b;
@@ -93,7 +87,10 @@ RigBuilder UnnamedQuadruped() {
     for (double s : {1.0, -1.0}) {
       const double z = b.positions[attach].z();
       b.Chain("Bone.x", attach,
-              {{0.15 * s, 0.9, z}, {0.17 * s, 0.5, z + 0.05}, {0.17 * s, 0.1, z}, {0.17 * s, 0, z + 0.08}});
+              {{0.15 * s, 0.9, z},
+               {0.17 * s, 0.5, z + 0.05},
+               {0.17 * s, 0.1, z},
+               {0.17 * s, 0, z + 0.08}});
     }
   }
   return b;
@@ -194,7 +191,8 @@ TEST(DescriberTest, LongChainIsALimblessBody) {
   for (int i = 1; i < 300; ++i) j = b.Add("Bone." + std::to_string(i), j, {0, 0.1, 0.05 * i});
   const auto t0 = std::chrono::steady_clock::now();
   const auto d = b.Describe();
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(d.size(), 300u);
   EXPECT_EQ(d.back().part, BodyPart::kHead);
   for (size_t i = 1; i + 1 < d.size(); ++i) {
@@ -211,14 +209,22 @@ TEST(DescriberTest, LongChainIsALimblessBody) {
 TEST(DescriberTest, NameStylesGiveTheSideWhereGeometryIsSilent) {
   // Every joint on the center line: only the names can say the side.
   const std::vector<std::pair<std::string, JointSide>> names = {
-      {"lhumerus", JointSide::kLeft},          {"rfemur", JointSide::kRight},
-      {"LeftUpLeg", JointSide::kLeft},         {"mixamorig:RightArm", JointSide::kRight},
-      {"CC_Base_L_Upperarm", JointSide::kLeft}, {"UpperArm_R", JointSide::kRight},
-      {"Ear1_L", JointSide::kLeft},            {"hand.R", JointSide::kRight},
-      {"thigh_l", JointSide::kLeft},           {"lShldr", JointSide::kLeft},
-      {"RHipJoint", JointSide::kRight},        {"LowerBack", JointSide::kCenter},
-      {"lowerneck", JointSide::kCenter},       {"LowerArm_L", JointSide::kLeft},
-      {"Root", JointSide::kCenter},            {"rhand", JointSide::kRight},
+      {"lhumerus", JointSide::kLeft},
+      {"rfemur", JointSide::kRight},
+      {"LeftUpLeg", JointSide::kLeft},
+      {"mixamorig:RightArm", JointSide::kRight},
+      {"CC_Base_L_Upperarm", JointSide::kLeft},
+      {"UpperArm_R", JointSide::kRight},
+      {"Ear1_L", JointSide::kLeft},
+      {"hand.R", JointSide::kRight},
+      {"thigh_l", JointSide::kLeft},
+      {"lShldr", JointSide::kLeft},
+      {"RHipJoint", JointSide::kRight},
+      {"LowerBack", JointSide::kCenter},
+      {"lowerneck", JointSide::kCenter},
+      {"LowerArm_L", JointSide::kLeft},
+      {"Root", JointSide::kCenter},
+      {"rhand", JointSide::kRight},
   };
   RigBuilder b;
   b.Add("Hips", -1, {0, 1, 0});
@@ -280,10 +286,12 @@ TEST(DescriberTest, WordsRoundTrip) {
     EXPECT_EQ(ParseBodyPart(BodyPartName(p)), p) << BodyPartName(p);
   }
   for (int i = 0; i < 5; ++i) {
-    EXPECT_EQ(ParseChainLevel(ChainLevelName(static_cast<ChainLevel>(i))), static_cast<ChainLevel>(i));
+    EXPECT_EQ(ParseChainLevel(ChainLevelName(static_cast<ChainLevel>(i))),
+              static_cast<ChainLevel>(i));
   }
   for (int i = 0; i < 4; ++i) {
-    EXPECT_EQ(ParseLimbSegment(LimbSegmentName(static_cast<LimbSegment>(i))), static_cast<LimbSegment>(i));
+    EXPECT_EQ(ParseLimbSegment(LimbSegmentName(static_cast<LimbSegment>(i))),
+              static_cast<LimbSegment>(i));
   }
   EXPECT_EQ(ParseJointSide("left"), JointSide::kLeft);
   EXPECT_FALSE(ParseJointSide("Left").has_value());
@@ -369,7 +377,8 @@ TEST(DescriberTest, WrittenYamlReadsBackToTheSameDescriptions) {
   auto from_file = ReadDescriptionOverridesFile(path);
   ASSERT_TRUE(from_file.ok()) << from_file.status().message();
   EXPECT_EQ(from_file->joints.size(), d.size());
-  EXPECT_FALSE(WriteDescriptionsYamlFile(std::string(dir) + "/no/such/dir/j.yaml", b.skeleton, d).ok());
+  EXPECT_FALSE(
+      WriteDescriptionsYamlFile(std::string(dir) + "/no/such/dir/j.yaml", b.skeleton, d).ok());
   std::remove(path.c_str());
   rmdir(dir);
 }
@@ -452,17 +461,17 @@ const DescribedRig* Rig(const std::string& name) {
   return nullptr;
 }
 
-#define REQUIRE_REAL_DATA()                                                              \
+#define REQUIRE_REAL_DATA()                                                                 \
   if (access((std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl").c_str(), R_OK) != 0) \
   GTEST_SKIP() << "no real data under " << ANYRIG_SHARED_DIR
 
 // Joints whose names state the wrong side in the source files, and the side they really are on.
 const std::map<std::pair<std::string, std::string>, JointSide> kMislabelled = {
-    {{"KnightCharacter", "Thumb_R"}, JointSide::kLeft},   // child of LowerArm_L, at +x
+    {{"KnightCharacter", "Thumb_R"}, JointSide::kLeft},  // child of LowerArm_L, at +x
     {{"KnightCharacter", "Thumb2_R"}, JointSide::kLeft},
     {{"KnightCharacter", "Thumb_L"}, JointSide::kRight},  // child of LowerArm_R, at -x
     {{"KnightCharacter", "Thumb2_L"}, JointSide::kRight},
-    {{"Frog", "FrontLeg_L_001"}, JointSide::kRight},      // girdle of FrontUpLeg_R, at -x
+    {{"Frog", "FrontLeg_L_001"}, JointSide::kRight},  // girdle of FrontUpLeg_R, at -x
 };
 
 TEST(DescriberRealDataTest, NamedSidesAreNeverSwapped) {
@@ -485,13 +494,17 @@ TEST(DescriberRealDataTest, NamedSidesAreNeverSwapped) {
       const std::string& text = d.text;
       const bool says_left = text.find("left") != std::string::npos;
       const bool says_right = text.find("right") != std::string::npos;
-      EXPECT_EQ(says_left, d.side == JointSide::kLeft) << r.name << " " << r.skeleton.names[j] << ": " << text;
-      EXPECT_EQ(says_right, d.side == JointSide::kRight) << r.name << " " << r.skeleton.names[j] << ": " << text;
+      EXPECT_EQ(says_left, d.side == JointSide::kLeft)
+          << r.name << " " << r.skeleton.names[j] << ": " << text;
+      EXPECT_EQ(says_right, d.side == JointSide::kRight)
+          << r.name << " " << r.skeleton.names[j] << ": " << text;
       // Every name/side conflict is a known mislabel, and the geometry agrees with the side.
       const auto it = kMislabelled.find({r.name, r.skeleton.names[j]});
-      EXPECT_EQ(d.name_conflicts_with_side, it != kMislabelled.end()) << r.name << " " << r.skeleton.names[j];
+      EXPECT_EQ(d.name_conflicts_with_side, it != kMislabelled.end())
+          << r.name << " " << r.skeleton.names[j];
       if (d.side != JointSide::kCenter && d.name_conflicts_with_side) {
-        EXPECT_EQ(r.positions[j].x() > r.positions[0].x(), d.side == JointSide::kLeft) << r.skeleton.names[j];
+        EXPECT_EQ(r.positions[j].x() > r.positions[0].x(), d.side == JointSide::kLeft)
+            << r.skeleton.names[j];
       }
     }
   }
@@ -503,16 +516,22 @@ TEST(DescriberRealDataTest, FoxFrontPawReadsLikeHumanHand) {
   const struct {
     std::string rig, left, right;
   } distal_front[] = {
-      {"Fox", "FrontLowerLeg_L", "FrontLowerLeg_R"}, {"Wolf", "FrontLowerLeg_L", "FrontLowerLeg_R"},
-      {"bandai", "Hand_L", "Hand_R"},                {"accad", "LeftHand", "RightHand"},
-      {"cmu", "LeftHand", "RightHand"},              {"cmu-131", "LeftWrist", "RightWrist"},
-      {"cmu-cc3", "CC_Base_L_Hand", "CC_Base_R_Hand"}, {"cmu-daz", "lHand", "rHand"},
-      {"KnightCharacter", "Palm_L", "Palm_R"},       {"Trex", "FrontFoot_L", "FrontFoot_R"},
+      {"Fox", "FrontLowerLeg_L", "FrontLowerLeg_R"},
+      {"Wolf", "FrontLowerLeg_L", "FrontLowerLeg_R"},
+      {"bandai", "Hand_L", "Hand_R"},
+      {"accad", "LeftHand", "RightHand"},
+      {"cmu", "LeftHand", "RightHand"},
+      {"cmu-131", "LeftWrist", "RightWrist"},
+      {"cmu-cc3", "CC_Base_L_Hand", "CC_Base_R_Hand"},
+      {"cmu-daz", "lHand", "rHand"},
+      {"KnightCharacter", "Palm_L", "Palm_R"},
+      {"Trex", "FrontFoot_L", "FrontFoot_R"},
   };
   for (const auto& c : distal_front) {
     const DescribedRig* r = Rig(c.rig);
     ASSERT_NE(r, nullptr) << c.rig;
-    for (const auto& [joint, side] : {std::pair{c.left, std::string("left")}, {c.right, std::string("right")}}) {
+    for (const auto& [joint, side] :
+         {std::pair{c.left, std::string("left")}, {c.right, std::string("right")}}) {
       const JointDescription& d = r->Of(joint);
       EXPECT_NE(d.text.find("distal segment of the " + side + " front limb"), std::string::npos)
           << c.rig << " " << joint << ": " << d.text;
@@ -524,10 +543,14 @@ TEST(DescriberRealDataTest, FoxFrontPawReadsLikeHumanHand) {
   EXPECT_EQ(Rig("bandai")->Of("Hand_L").part, BodyPart::kArm);
   const struct {
     std::string rig, joint;
-  } distal_hind[] = {{"Fox", "BackLowerLeg_L"}, {"bandai", "Foot_L"}, {"cmu", "LeftFoot"}, {"Trex", "BackLowLeg_L"}};
+  } distal_hind[] = {{"Fox", "BackLowerLeg_L"},
+                     {"bandai", "Foot_L"},
+                     {"cmu", "LeftFoot"},
+                     {"Trex", "BackLowLeg_L"}};
   for (const auto& c : distal_hind) {
     const JointDescription& d = Rig(c.rig)->Of(c.joint);
-    EXPECT_NE(d.text.find("distal segment of the left hind limb"), std::string::npos) << c.rig << ": " << d.text;
+    EXPECT_NE(d.text.find("distal segment of the left hind limb"), std::string::npos)
+        << c.rig << ": " << d.text;
   }
 }
 
@@ -535,14 +558,17 @@ TEST(DescriberRealDataTest, SpiderLegsAreNumberedPairsFrontToBack) {
   REQUIRE_REAL_DATA();
   const DescribedRig* spider = Rig("Spider");
   ASSERT_NE(spider, nullptr);
-  const std::map<std::string, int> pair_of = {{"FrontLeg", 1}, {"MidFrontLeg", 2}, {"MidBackLeg", 3}, {"BackLeg", 4}};
+  const std::map<std::string, int> pair_of = {
+      {"FrontLeg", 1}, {"MidFrontLeg", 2}, {"MidBackLeg", 3}, {"BackLeg", 4}};
   const char* ordinals[] = {"", "first", "second", "third", "fourth"};
   for (const auto& [stem, pair] : pair_of) {
     for (const char* suffix : {"_L", "2_L", "3_L", "_R", "2_R", "3_R"}) {
       const JointDescription& d = spider->Of(stem + suffix);
       EXPECT_EQ(d.part, BodyPart::kLegPair) << stem << suffix << ": " << d.text;
       EXPECT_EQ(d.pair, pair) << stem << suffix << ": " << d.text;
-      EXPECT_NE(d.text.find(std::string("leg of the ") + ordinals[pair] + " pair"), std::string::npos) << d.text;
+      EXPECT_NE(d.text.find(std::string("leg of the ") + ordinals[pair] + " pair"),
+                std::string::npos)
+          << d.text;
     }
   }
   // The wasp's three pairs (Top, Mid, Bottom) are numbered too.
@@ -580,7 +606,8 @@ TEST(DescriberRealDataTest, TailsAreTailsAndHeadsAreHeads) {
   ASSERT_NE(snake, nullptr);
   EXPECT_EQ(snake->Of("LowerMouth").part, BodyPart::kJaw);
   EXPECT_EQ(snake->Of("Tongue2").part, BodyPart::kTongue);
-  EXPECT_NE(snake->Of("Body").text.find("bends in waves"), std::string::npos) << snake->Of("Body").text;
+  EXPECT_NE(snake->Of("Body").text.find("bends in waves"), std::string::npos)
+      << snake->Of("Body").text;
 }
 
 TEST(DescriberRealDataTest, TextsNameFunctionsNotSpecies) {
@@ -605,12 +632,30 @@ TEST(DescriberRealDataTest, TextsNameFunctionsNotSpecies) {
         std::stringstream words(d.text);
         std::string w;
         while (words >> w) {
-          w.erase(std::remove_if(w.begin(), w.end(), [](char c) { return c == ',' || c == '(' || c == ')'; }), w.end());
+          w.erase(std::remove_if(w.begin(), w.end(),
+                                 [](char c) { return c == ',' || c == '(' || c == ')'; }),
+                  w.end());
           EXPECT_NE(w, s) << r.name << ": " << d.text;
         }
       }
     }
   }
+}
+
+TEST(DescriberRealDataTest, ExampleOverrideFileAppliesToItsRig) {
+  REQUIRE_REAL_DATA();
+  const std::string path =
+      std::string(ANYRIG_SOURCE_DIR) + "/configs/describer/knight_example.yaml";
+  auto o = ReadDescriptionOverridesFile(path);
+  ASSERT_TRUE(o.ok()) << o.status().message();
+  const DescribedRig* knight = Rig("KnightCharacter");
+  ASSERT_NE(knight, nullptr);
+  auto d = knight->descriptions;
+  ASSERT_TRUE(ApplyDescriptionOverrides(*o, knight->skeleton, &d).ok());
+  const int thumb = knight->Find("Thumb_R");
+  EXPECT_EQ(d[thumb].text,
+            "digit at the end of the left front limb (arm), it opposes the fingers to grip");
+  EXPECT_NE(d[knight->Find("Head")].text.find("helmet"), std::string::npos);
 }
 
 TEST(DescriberRealDataTest, DescribesEveryRigInMicroseconds) {
@@ -622,9 +667,11 @@ TEST(DescriberRealDataTest, DescribesEveryRigInMicroseconds) {
     ASSERT_TRUE(d.ok());
     joints += static_cast<int>(d->size());
   }
-  const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  const double us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   const double per_rig = us / RealRigs().size();
-  std::printf("described %zu rigs (%d joints) in %.0f us, %.0f us per rig\n", RealRigs().size(), joints, us, per_rig);
+  std::printf("described %zu rigs (%d joints) in %.0f us, %.0f us per rig\n", RealRigs().size(),
+              joints, us, per_rig);
   EXPECT_LT(per_rig, 5000.0);
 
   // With ANYRIG_DESCRIPTIONS_MD=path, write every rig's descriptions there for reading by eye
@@ -633,12 +680,17 @@ TEST(DescriberRealDataTest, DescribesEveryRigInMicroseconds) {
     std::ofstream out(path);
     out << "# Joint descriptions of every rig in the data\n\n"
         << "Made by the joint describer (skeleton/describer.h) from the joint names and the\n"
-        << "canonical frame-0 pose of the first clip of each manifest `skeleton` (CMU 131_* listed\n"
-        << "apart: other joint names). Regenerate: `ANYRIG_DESCRIPTIONS_MD=$PWD/results/joint_descriptions.md\n"
-        << "build/tests/skeleton_tests --gtest_filter=DescriberRealDataTest.DescribesEveryRigInMicroseconds`.\n"
-        << "A joint marked (name says otherwise) has a side in its name that its limb contradicts.\n";
+        << "canonical frame-0 pose of the first clip of each manifest `skeleton` (CMU 131_* "
+           "listed\n"
+        << "apart: other joint names). Regenerate: "
+           "`ANYRIG_DESCRIPTIONS_MD=$PWD/results/joint_descriptions.md\n"
+        << "build/tests/skeleton_tests "
+           "--gtest_filter=DescriberRealDataTest.DescribesEveryRigInMicroseconds`.\n"
+        << "A joint marked (name says otherwise) has a side in its name that its limb "
+           "contradicts.\n";
     for (const auto& r : RealRigs()) {
-      out << "\n## " << r.name << " (" << r.file << ", " << r.skeleton.num_joints() << " joints)\n\n";
+      out << "\n## " << r.name << " (" << r.file << ", " << r.skeleton.num_joints()
+          << " joints)\n\n";
       for (int j = 0; j < r.skeleton.num_joints(); ++j) {
         out << "- `" << r.skeleton.names[j] << "`: " << r.descriptions[j].text
             << (r.descriptions[j].name_conflicts_with_side ? " (name says otherwise)" : "") << "\n";
