@@ -92,11 +92,12 @@ struct RootStart {
 };
 
 // Heading (radians, atan2(x, z)) of a root whose world rotation is `root_rotation`: the yaw of
-// its forward axis (local +Z) projected on the ground. Within about 11.5 degrees of vertical
-// (horizontal length of the forward axis under 0.2) the root's up axis (local +Y), signed by
-// -sign(forward.y), is blended in with weight 1 - length / 0.2; that sign makes it agree with
-// the forward axis' own limit under a pure pitch, so the heading stays continuous through a
-// root that points straight up or down. If both vanish the heading is 0. Never NaN.
+// its forward axis (local +Z) projected on the ground. Within 30 degrees of vertical
+// (horizontal length of the forward axis under 0.5) the root's up axis (local +Y), signed by
+// -sign(forward.y), is blended in with weight 1 - length / 0.5; that sign makes it agree with
+// the forward axis' own limit under a pure pitch, so the heading stays continuous (and equal
+// to the forward axis' yaw for a pure pitch) through a root that points straight up or down,
+// as when lying on the back or crawling. If both vanish the heading is 0. Never NaN.
 double FrameHeading(const Eigen::Quaterniond& root_rotation);
 
 // RootStart of `frame` (heading and ground position of joint 0 there).

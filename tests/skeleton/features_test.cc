@@ -186,6 +186,12 @@ TEST(FeaturesTest, HeadingIsYawEquivariantAndFiniteWhenRootPointsUpOrDown) {
       previous = h;
     }
   }
+  for (double pitch_deg : {-90.0, -85.0, -70.0, -45.0, 45.0, 70.0, 85.0, 90.0}) {  // no roll
+    const double pitch = pitch_deg * M_PI / 180.0;
+    EXPECT_NEAR(FrameHeading(Yaw(0.5) * Quaterniond(Eigen::AngleAxisd(pitch, Vector3d::UnitX()))),
+                0.5, 1e-12)
+        << pitch_deg;
+  }
   EXPECT_NEAR(FrameHeading(Yaw(0.5) * Quaterniond(Eigen::AngleAxisd(M_PI / 2, Vector3d::UnitX()))),
               0.5, 1e-12);
   EXPECT_NEAR(FrameHeading(Yaw(0.5) * Quaterniond(Eigen::AngleAxisd(-M_PI / 2, Vector3d::UnitX()))),
