@@ -14,8 +14,16 @@
 #include <string>
 #include <vector>
 
+#include <sys/stat.h>
+
 #include "app/command.h"
 #include "skeleton/bvh.h"
+#include "skeleton/canonical.h"
+#include "skeleton/describer.h"
+#include "skeleton/features.h"
+#include "skeleton/kinematics.h"
+#include "skeleton/resample.h"
+#include "skeleton/rig_profile.h"
 #include "skeleton/rotation.h"
 #include "skeleton/skeleton.h"
 
@@ -133,23 +141,72 @@ std::string RotationOrderName(const std::vector<Channel>& channels) {
 }
 
 std::string FormatNumber(double v, int digits = 6) {
+  if (v == 0.0) v = 0.0;  // no "-0"
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
   return buf;
 }
 
-// A feature that needs a part of skeleton/ that is not in the tree yet.
-int NotAvailable(const std::string& command, const std::string& what, const std::string& needs) {
-  std::cerr << "anyrig bvh " << command << ": " << what << " is not available yet (needs " << needs << ")\n";
-  return kExitInput;
+// Where rig profiles are looked up unless --profiles says otherwise.
+std::string DefaultProfilesDir() { return std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs"; }
+
+bool IsDirectory(const std::string& path) {
+  struct stat st;
+  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+// Options every subcommand that builds the canonical form accepts.
+std::vector<OptionSpec> ProfileOptions() {
+  return {
+      {"--profile", "", "YAML", "use this rig profile (default: the matching one from --profiles)"},
+      {"--profiles", "", "DIR", "folder of rig profiles (default: " + DefaultProfilesDir() + ")"},
+  };
+}
+
+// The rig profile for `skeleton`: --profile, else the most specific match in --profiles (or
+// the default folder when it exists), else the default profile (axes detected, unit unknown).
+Result<RigProfile> ChooseProfile(const ParsedArgs& parsed, const Skeleton& skeleton) {
+  if (parsed.Has("--profile")) return LoadRigProfile(parsed.Get("--profile"));
+  const std::string dir = parsed.Has("--profiles") ? parsed.Get("--profiles") : DefaultProfilesDir();
+  if (!IsDirectory(dir)) {
+    if (parsed.Has("--profiles")) return Status::Error(dir + ": not a folder of rig profiles");
+    return DefaultRigProfile();
+  }
+  Result<std::vector<RigProfile>> profiles = LoadRigProfiles(dir);
+  if (!profiles.ok()) return profiles.status();
+  const RigProfile* match = FindRigProfile(*profiles, skeleton);
+  return match != nullptr ? *match : DefaultRigProfile();
+}
+
+// "+Y" for a unit axis, else the vector.
+std::string AxisName(const Eigen::Vector3d& v) {
+  for (int a = 0; a < 3; ++a) {
+    for (double sign : {1.0, -1.0}) {
+      if ((v - sign * Eigen::Vector3d::Unit(a)).norm() < 1e-6) {
+        return std::string(sign > 0 ? "+" : "-") + static_cast<char>('X' + a);
+      }
+    }
+  }
+  return "[" + FormatNumber(v.x(), 4) + ", " + FormatNumber(v.y(), 4) + ", " + FormatNumber(v.z(), 4) + "]";
+}
+
+// Descriptions of the canonical rig's joints (the joints the model sees), from its rest pose,
+// which is the reference pose in canonical axes.
+Result<std::vector<JointDescription>> DescribeCanonical(const CanonicalRig& rig) {
+  const WorldMotion rest = RestPoseWorld(rig.skeleton);
+  return DescribeJoints(rig.skeleton, rest.positions, rest.end_sites);
 }
 
 // ---- bvh info
 
 const std::vector<OptionSpec>& InfoOptions() {
-  static const std::vector<OptionSpec> specs = {
-      {"--joints", "", "", "add one line per joint: name, parent, channels"},
-  };
+  static const std::vector<OptionSpec> specs = [] {
+    std::vector<OptionSpec> v = {
+        {"--joints", "", "", "add one line per joint: name, parent, channels, description"},
+    };
+    for (OptionSpec& o : ProfileOptions()) v.push_back(o);
+    return v;
+  }();
   return specs;
 }
 
@@ -201,16 +258,51 @@ int RunInfo(const std::vector<std::string>& args) {
   out << "fps:           " << FormatNumber(motion.fps) << " (Frame Time " << FormatNumber(1.0 / motion.fps)
       << " s)\n";
   out << "duration:      " << FormatNumber(motion.num_frames / motion.fps, 5) << " s\n";
-  out << "height:        not available yet (needs skeleton/canonical.h)\n";
-  out << "up axis:       not available yet (needs skeleton/canonical.h)\n";
-  out << "motion root:   not available yet (needs skeleton/canonical.h)\n";
+  Result<RigProfile> profile = ChooseProfile(parsed, sk);
+  if (!profile.ok()) {
+    std::cerr << "anyrig bvh info: " << profile.status().message() << "\n";
+    return kExitInput;
+  }
+  Result<CanonicalRig> rig = MakeCanonicalRig(sk, motion, *profile);
+  std::vector<JointDescription> descriptions;
+  if (rig.ok()) {
+    out << "rig profile:   " << rig->profile_name
+        << (profile->file.empty() ? std::string(" (built in)") : " (" + profile->file + ")") << "\n";
+    out << "height:        " << FormatNumber(rig->height) << " units";
+    if (rig->cm_per_unit) out << " (" << FormatNumber(rig->height * *rig->cm_per_unit, 4) << " cm)";
+    out << ", reference pose: " << rig->reference_source << "\n";
+    out << "up axis:       " << AxisName(rig->up) << " (" << rig->up_source << ")\n";
+    out << "forward axis:  " << AxisName(rig->forward) << " (" << rig->forward_source << ")\n";
+    out << "motion root:   " << sk.names[rig->motion_root] << " (joint " << rig->motion_root;
+    if (rig->motion_root > 0) out << "; " << rig->motion_root << " static ancestor(s) folded";
+    out << ")\n";
+    if (parsed.Has("--joints")) {
+      Result<std::vector<JointDescription>> described = DescribeCanonical(*rig);
+      if (described.ok()) {
+        descriptions = std::move(described).value();
+      } else {
+        std::cerr << "warning: joint descriptions: " << described.status().message() << "\n";
+      }
+    }
+  } else {
+    // A rig the canonical form cannot handle still has a readable BVH: say why, go on.
+    std::cerr << "warning: canonical form: " << rig.status().message() << "\n";
+    out << "height:        unknown (no canonical form)\nup axis:       unknown\nmotion root:   unknown\n";
+  }
   out << "warnings:      " << file->warnings.size() << "\n";
   if (parsed.Has("--joints")) {
     out << "\n";
     for (int j = 0; j < sk.num_joints(); ++j) {
       out << "  " << j << "  " << sk.names[j] << "  parent "
           << (sk.parents[j] < 0 ? std::string("-") : sk.names[sk.parents[j]]) << "  channels "
-          << ChannelList(sk.channels[j]) << "\n";
+          << ChannelList(sk.channels[j]);
+      const int k = rig.ok() ? j - rig->motion_root : -1;
+      if (rig.ok() && k < 0) {
+        out << "  (static ancestor of the motion root, folded)";
+      } else if (k >= 0 && k < static_cast<int>(descriptions.size())) {
+        out << "  \"" << descriptions[k].text << "\"";
+      }
+      out << "\n";
     }
   }
   std::cout << out.str();
@@ -220,7 +312,8 @@ int RunInfo(const std::vector<std::string>& args) {
 // ---- bvh convert
 
 const std::vector<OptionSpec>& ConvertOptions() {
-  static const std::vector<OptionSpec> specs = {
+  static const std::vector<OptionSpec> specs = [] {
+    std::vector<OptionSpec> v = {
       {"--output", "-o", "OUT", "output BVH file (required; written atomically)"},
       {"--fps", "", "N", "resample to N frames per second (default: keep the source fps)"},
       {"--order", "", "ORDER", "Euler order for every joint, e.g. ZYX (default: each joint's own)"},
@@ -232,8 +325,37 @@ const std::vector<OptionSpec>& ConvertOptions() {
       {"--via-features", "", "",
        "pass the motion through canonical form and motion features and back\n" + std::string(27, ' ') +
            "(checks the feature inverse on this rig)"},
-  };
+    };
+    for (OptionSpec& o : ProfileOptions()) v.push_back(o);
+    return v;
+  }();
   return specs;
+}
+
+// BVH -> canonical form -> 26-D features -> 14-D output -> motion -> source rig, and a line
+// on stderr with the largest joint position change (a check of the whole inverse chain).
+Result<Motion> ThroughFeatures(const ParsedArgs& parsed, const Skeleton& skeleton, const Motion& motion,
+                               const std::string& name) {
+  Result<RigProfile> profile = ChooseProfile(parsed, skeleton);
+  if (!profile.ok()) return profile.status();
+  Result<CanonicalRig> rig = MakeCanonicalRig(skeleton, motion, *profile);
+  if (!rig.ok()) return rig.status().WithPrefix(name + ": canonical form");
+  const double ground = EstimateGroundLevel(*rig, motion);
+  const Motion canonical = ToCanonical(*rig, motion, ground);
+  Result<DynamicFeatures> features = ComputeDynamicFeatures(rig->skeleton, canonical);
+  if (!features.ok()) return features.status().WithPrefix(name + ": features");
+  Result<Motion> decoded = OutputToMotion(rig->skeleton, DynamicToOutput(*features), MotionRootStart(canonical, 0));
+  if (!decoded.ok()) return decoded.status().WithPrefix(name + ": feature inverse");
+  decoded->fps = canonical.fps;
+  Motion back = FromCanonical(*rig, *decoded, ground);
+  const WorldMotion a = ForwardKinematics(skeleton, motion), b = ForwardKinematics(skeleton, back);
+  double worst = 0.0;
+  for (size_t i = 0; i < a.positions.size() && i < b.positions.size(); ++i) {
+    worst = std::max(worst, (a.positions[i] - b.positions[i]).norm());
+  }
+  std::cerr << "via features (profile " << rig->profile_name << "): largest joint position change "
+            << FormatNumber(worst / rig->height, 3) << " of the rig height\n";
+  return back;
 }
 
 void ConvertHelp(std::ostream& out) {
@@ -302,10 +424,26 @@ int RunConvert(const std::vector<std::string>& args) {
     return kExitInput;
   }
   Motion motion = file->motion;
-  if (parsed.Has("--via-features")) {
-    return NotAvailable("convert", "--via-features", "skeleton/canonical.h");
+  if (fps) {
+    Result<Motion> resampled = ResampleMotion(motion, *fps);
+    if (!resampled.ok()) {
+      std::cerr << "anyrig bvh convert: " << in << ": --fps: " << resampled.status().message() << "\n";
+      return kExitInput;
+    }
+    motion = std::move(resampled).value();
+    if (motion.num_frames == 0) {
+      std::cerr << "anyrig bvh convert: " << in << ": --fps " << *fps << " leaves no frames\n";
+      return kExitInput;
+    }
   }
-  if (fps) return NotAvailable("convert", "--fps", "skeleton/resample.h");
+  if (parsed.Has("--via-features")) {
+    Result<Motion> through = ThroughFeatures(parsed, file->skeleton, motion, in);
+    if (!through.ok()) {
+      std::cerr << "anyrig bvh convert: " << through.status().message() << "\n";
+      return kExitInput;
+    }
+    motion = std::move(through).value();
+  }
   const Status written = WriteBvhFile(out, file->skeleton, motion, write);
   if (!written.ok()) {
     std::cerr << "anyrig bvh convert: " << written.message() << "\n";
@@ -319,9 +457,13 @@ int RunConvert(const std::vector<std::string>& args) {
 // ---- bvh describe
 
 const std::vector<OptionSpec>& DescribeOptions() {
-  static const std::vector<OptionSpec> specs = {
-      {"--output", "-o", "YAML", "write the descriptions as an editable YAML file (default: print)"},
-  };
+  static const std::vector<OptionSpec> specs = [] {
+    std::vector<OptionSpec> v = {
+        {"--output", "-o", "YAML", "write the descriptions as an editable YAML file (default: print)"},
+    };
+    for (OptionSpec& o : ProfileOptions()) v.push_back(o);
+    return v;
+  }();
   return specs;
 }
 
@@ -351,7 +493,34 @@ int RunDescribe(const std::vector<std::string>& args) {
     return kExitInput;
   }
   PrintWarnings(*file);
-  return NotAvailable("describe", "joint description", "skeleton/describer.h and skeleton/canonical.h");
+  const std::string& path = parsed.positional[0];
+  Result<RigProfile> profile = ChooseProfile(parsed, file->skeleton);
+  if (!profile.ok()) {
+    std::cerr << "anyrig bvh describe: " << profile.status().message() << "\n";
+    return kExitInput;
+  }
+  Result<CanonicalRig> rig = MakeCanonicalRig(file->skeleton, file->motion, *profile);
+  if (!rig.ok()) {
+    std::cerr << "anyrig bvh describe: " << path << ": canonical form: " << rig.status().message() << "\n";
+    return kExitInput;
+  }
+  Result<std::vector<JointDescription>> descriptions = DescribeCanonical(*rig);
+  if (!descriptions.ok()) {
+    std::cerr << "anyrig bvh describe: " << path << ": " << descriptions.status().message() << "\n";
+    return kExitInput;
+  }
+  if (parsed.Has("--output")) {
+    const std::string out = parsed.Get("--output");
+    const Status s = WriteDescriptionsYamlFile(out, rig->skeleton, *descriptions, rig->profile_name);
+    if (!s.ok()) {
+      std::cerr << "anyrig bvh describe: " << s.message() << "\n";
+      return kExitInput;
+    }
+    std::cerr << "wrote " << out << ": " << descriptions->size() << " joint descriptions\n";
+  } else {
+    std::cout << WriteDescriptionsYaml(rig->skeleton, *descriptions, rig->profile_name);
+  }
+  return kExitOk;
 }
 
 // ---- bvh

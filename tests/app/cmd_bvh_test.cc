@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -204,13 +205,86 @@ TEST_F(CmdBvhTest, ConvertWithOrderAndPortable) {
   for (size_t i = 0; i < wa.end_sites.size(); ++i) EXPECT_LT((wa.end_sites[i] - wb.end_sites[i]).norm(), 1e-5);
 }
 
+// Largest world position difference between two files' motions, relative to the rig size.
+double FileWorldError(const std::string& a_path, const std::string& b_path) {
+  Result<BvhFile> a = ReadBvhFile(a_path), b = ReadBvhFile(b_path);
+  EXPECT_TRUE(a.ok() && b.ok());
+  if (!a.ok() || !b.ok()) return 1e300;
+  const WorldMotion wa = ForwardKinematics(a->skeleton, a->motion), wb = ForwardKinematics(b->skeleton, b->motion);
+  EXPECT_EQ(wa.positions.size(), wb.positions.size());
+  if (wa.positions.size() != wb.positions.size()) return 1e300;
+  Eigen::AlignedBox3d box;
+  double worst = 0;
+  for (size_t i = 0; i < wa.positions.size(); ++i) {
+    box.extend(wa.positions[i]);
+    worst = std::max(worst, (wa.positions[i] - wb.positions[i]).norm());
+  }
+  return worst / box.diagonal().norm();
+}
+
+TEST_F(CmdBvhTest, InfoReportsCanonicalRigFacts) {
+  const RunResult r = Run({"bvh", "info", Rig("human_bandai_walk.bvh")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("up axis:       +Y"), std::string::npos) << r.out;
+  // joint_Root never moves: Hips carries the translation.
+  EXPECT_NE(r.out.find("motion root:   Hips (joint 1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("height:        1"), std::string::npos) << r.out;  // 1xx units (cm)
+  const RunResult joints = Run({"bvh", "info", Rig("fox_walk.bvh"), "--joints"});
+  ASSERT_EQ(joints.exit_code, 0) << joints.err;
+  EXPECT_NE(joints.out.find("left"), std::string::npos);  // descriptions name sides
+  const RunResult bad = Run({"bvh", "info", Rig("fox_walk.bvh"), "--profiles", dir_ + "/none"});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find(dir_ + "/none"), std::string::npos) << bad.err;
+}
+
+TEST_F(CmdBvhTest, DescribePrintsOrWritesYamlForEveryJoint) {
+  const RunResult r = Run({"bvh", "describe", Rig("spider_walk.bvh")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Result<BvhFile> f = ReadBvhFile(Rig("spider_walk.bvh"));
+  ASSERT_TRUE(f.ok());
+  for (const std::string& name : f->skeleton.names) {
+    if (name != f->skeleton.names[0]) {
+      EXPECT_NE(r.out.find("  " + name + ":"), std::string::npos) << name;
+    }
+  }
+  const std::string out = dir_ + "/joints.yaml";
+  ASSERT_EQ(Run({"bvh", "describe", Rig("spider_walk.bvh"), "-o", out}).exit_code, 0);
+  EXPECT_EQ(Slurp(out), r.out);
+}
+
+TEST_F(CmdBvhTest, ConvertViaFeaturesKeepsTheMotion) {
+  for (const char* rig : {"human_bandai_walk.bvh", "trex_walk.bvh"}) {
+    const std::string out = dir_ + "/vf.bvh";
+    const RunResult r = Run({"bvh", "convert", Rig(rig), "-o", out, "--via-features"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("largest joint position change"), std::string::npos) << r.err;
+    EXPECT_LT(FileWorldError(Rig(rig), out), 1e-5) << rig;
+  }
+}
+
+TEST_F(CmdBvhTest, ConvertResamplesToFps) {
+  const std::string out = dir_ + "/c20.bvh";
+  const RunResult r = Run({"bvh", "convert", Rig("human_cmu_walk.bvh"), "-o", out, "--fps", "20"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Result<BvhFile> a = ReadBvhFile(Rig("human_cmu_walk.bvh")), b = ReadBvhFile(out);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_NEAR(b->motion.fps, 20.0, 1e-6);
+  const double duration = (a->motion.num_frames - 1) / a->motion.fps;
+  EXPECT_EQ(b->motion.num_frames, static_cast<int>(std::floor(duration * 20 + 1e-6)) + 1);
+}
+
 TEST_F(CmdBvhTest, MotionOptionsRejectARigWithoutFrames) {
   std::string rig = kSmall;
   rig = rig.substr(0, rig.find("Frames: 2")) + "Frames: 0\nFrame Time: 0.05\n";
   const std::string in = Write("rig.bvh", rig);
-  const RunResult r = Run({"bvh", "convert", in, "-o", dir_ + "/out.bvh", "--fps", "30"});
-  EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("no motion (Frames: 0)"), std::string::npos) << r.err;
+  for (const char* option : {"--fps", "--via-features"}) {
+    std::vector<std::string> args = {"bvh", "convert", in, "-o", dir_ + "/out.bvh", option};
+    if (std::string(option) == "--fps") args.push_back("30");
+    const RunResult r = Run(args);
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find(in + ": the file has no motion (Frames: 0)"), std::string::npos) << r.err;
+    EXPECT_EQ(Files(), std::vector<std::string>{"rig.bvh"});
+  }
   const RunResult info = Run({"bvh", "info", in});
   EXPECT_EQ(info.exit_code, 0) << info.err;
   EXPECT_NE(info.out.find("a rig without motion"), std::string::npos);
