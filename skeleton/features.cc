@@ -114,6 +114,11 @@ double FrameHeading(const Eigen::Quaterniond& root_rotation) {
 
 RootStart MotionRootStart(const Motion& motion, int frame) {
   RootStart start;
+  if (frame < 0 || frame >= motion.num_frames || motion.num_joints <= 0 ||
+      motion.rotations.size() < static_cast<size_t>(frame + 1) * motion.num_joints ||
+      motion.translations.size() < static_cast<size_t>(frame + 1) * motion.num_joints) {
+    return start;
+  }
   start.heading = FrameHeading(motion.rotation(frame, 0));
   const Eigen::Vector3d& root = motion.translation(frame, 0);
   start.ground_xz = Eigen::Vector2d(root.x(), root.z());

@@ -100,7 +100,8 @@ struct RootStart {
 // as when lying on the back or crawling. If both vanish the heading is 0. Never NaN.
 double FrameHeading(const Eigen::Quaterniond& root_rotation);
 
-// RootStart of `frame` (heading and ground position of joint 0 there).
+// RootStart of `frame` (heading and ground position of joint 0 there); the default (heading
+// 0 at the origin) when the motion has no such frame.
 RootStart MotionRootStart(const Motion& motion, int frame = 0);
 
 // Extracts F_m. Reuse one extractor (and one output array) across clips: after the first

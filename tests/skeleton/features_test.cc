@@ -427,6 +427,9 @@ TEST(FeaturesTest, EmptyMotionAndShapeErrors) {
   short_arrays.rotations.pop_back();
   EXPECT_FALSE(ComputeDynamicFeatures(rig, short_arrays).ok());
 
+  EXPECT_EQ(MotionRootStart(Motion::RestPose(rig, 0, 30.0)).heading, 0.0);
+  EXPECT_EQ(MotionRootStart(Motion::RestPose(rig, 3, 30.0), 3).ground_xz, Eigen::Vector2d::Zero());
+
   Result<DynamicFeatures> f = ComputeDynamicFeatures(rig, Motion::RestPose(rig, 3, 30.0));
   ASSERT_TRUE(f.ok());
   EXPECT_FALSE(OutputToMotion(rig, *f).ok());  // 26 values per joint, not 14
