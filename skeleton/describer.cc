@@ -30,6 +30,7 @@ struct NameInfo {
   int front_back = 0;               // +1 front, -1 hind
   std::optional<ChainLevel> level;  // from anatomy words: thigh = proximal, hand = distal...
   bool digit = false;               // finger, thumb, toe
+  int digit_index = 0;              // 1 thumb / big toe ... 5 little, 0 unknown
   bool helper = false;              // twist / share helper bone
   bool ground_word = false;         // foot, ankle, target: candidate ground target
   bool head_word = false;           // literally "head" (preferred over "face" for the head)
@@ -158,12 +159,18 @@ NameInfo AnalyzeName(const std::string& name) {
       info.digit = true;
     }
     if ((t == "mid" || t == "middle") && has_number && !has_leg_word) info.digit = true;
+    if (t == "thumb" || t == "big") info.digit_index = 1;
+    if (t == "index") info.digit_index = 2;
+    if (t == "mid" || t == "middle") info.digit_index = 3;
+    if (t == "ring") info.digit_index = 4;
+    if (t == "pinky" || t == "little") info.digit_index = 5;
     if (In(t, {"twist", "share", "helper", "roll"})) info.helper = true;
     if (In(t, {"foot", "feet", "ankle", "hoof", "heel", "paw", "ik", "target"})) {
       info.ground_word = true;
     }
     if (t == "head") info.head_word = true;
   }
+  if (!info.digit) info.digit_index = 0;
   // Leg words win over "shoulder" in "BackShoulder" (a hind-limb girdle in Quaternius rigs).
   if (leg_votes > 0 && (arm_votes == 0 || leg_votes >= arm_votes)) {
     info.limb = LimbWord::kLeg;
@@ -822,6 +829,30 @@ void Analysis::AssignLimbLevels(const Limb& limb) {
       d.level = ChainLevel::kTip;
     }
   }
+  // Digits: which one (from the names, inherited along the digit's chain) and where along it.
+  std::vector<int> index(num_, -1), below(num_, 0);
+  for (int j : limb.joints) {
+    JointDescription& d = out_[j];
+    if (d.segment != LimbSegment::kDigit) continue;
+    const int p = sk_.parents[j];
+    const bool continues = p >= 0 && out_[p].segment == LimbSegment::kDigit && limb_of_[p] == limb_of_[j];
+    d.digit = names_[j].digit_index ? names_[j].digit_index : (continues ? out_[p].digit : 0);
+    index[j] = continues && out_[p].digit == d.digit ? index[p] + 1 : 0;
+  }
+  for (auto it = limb.joints.rbegin(); it != limb.joints.rend(); ++it) {
+    const int j = *it, p = sk_.parents[j];
+    if (index[j] > 0) below[p] = std::max(below[p], below[j] + 1);
+  }
+  std::vector<int> length(num_, 0);
+  for (int j : limb.joints) {
+    if (index[j] < 0) continue;
+    length[j] = index[j] == 0 ? below[j] + 1 : length[sk_.parents[j]];
+    out_[j].level = length[j] <= 1 ? ChainLevel::kTip : RunLevel(index[j], length[j]);
+    // Digits read base, middle, tip.
+    if (out_[j].level == ChainLevel::kProximal || out_[j].level == ChainLevel::kDistal) {
+      out_[j].level = ChainLevel::kMiddle;
+    }
+  }
 }
 
 std::string Analysis::Role(int j) const {
@@ -857,7 +888,9 @@ std::string Analysis::Role(int j) const {
       if (d.level == ChainLevel::kBase) return "it lifts and swings the tail";
       return "it swings behind the body to balance it";
     case BodyPart::kArm:
-      if (d.segment == LimbSegment::kDigit) return "it curls to grip objects";
+      if (d.segment == LimbSegment::kDigit) {
+        return d.digit == 1 ? "it opposes the other digits to grip" : "it curls to grip objects";
+      }
       switch (d.level) {
         case ChainLevel::kBase:
           return "it shifts the limb's attachment on the trunk";
@@ -1081,7 +1114,13 @@ std::string ComposeDescriptionText(const JointDescription& d) {
         subject = level + " segment of the " + owner;
         break;
       case LimbSegment::kDigit:
-        subject = "digit at the end of the " + owner;
+        if (d.digit >= 1 && d.digit <= 5) {
+          const char* at = d.level == ChainLevel::kBase ? "base"
+                           : (d.level == ChainLevel::kTip ? "tip" : "middle");
+          subject = std::string(at) + " of the " + Ordinal(d.digit) + " digit of the " + owner;
+        } else {
+          subject = "digit at the end of the " + owner;
+        }
         break;
       case LimbSegment::kHelper:
         subject = "twist helper in the " + level + " segment of the " + owner;
@@ -1232,14 +1271,17 @@ Result<JointDescriptionOverride> ParseJointOverride(const YAML::Node& node,
       if (!(o.level = ParseChainLevel(v))) return bad("base, proximal, middle, distal or tip");
     } else if (key == "segment") {
       if (!(o.segment = ParseLimbSegment(v))) return bad("main, digit, helper or ground target");
-    } else if (key == "pair") {
+    } else if (key == "pair" || key == "digit") {
       char* end = nullptr;
       const long n = std::strtol(v.c_str(), &end, 10);
-      if (v.empty() || *end != '\0' || n < 0 || n > 1000) return bad("a pair number");
-      o.pair = static_cast<int>(n);
+      const long most = key == "pair" ? 1000 : 5;
+      if (v.empty() || *end != '\0' || n < 0 || n > most) {
+        return bad(key == "pair" ? "a pair number" : "a digit number from 0 to 5");
+      }
+      (key == "pair" ? o.pair : o.digit) = static_cast<int>(n);
     } else {
       return Status::Error(At(source, kv.first) + ": unknown key '" + path + "." + key +
-                           "' (expected text, side, part, pair, level, segment, role)");
+                           "' (expected text, side, part, pair, level, segment, digit, role)");
     }
   }
   return o;
@@ -1319,6 +1361,7 @@ Status ApplyDescriptionOverrides(const DescriptionOverrides& overrides, const Sk
     if (o.side) d.side = *o.side;
     if (o.part) d.part = *o.part;
     if (o.pair) d.pair = *o.pair;
+    if (o.digit) d.digit = *o.digit;
     if (o.level) d.level = *o.level;
     if (o.segment) d.segment = *o.segment;
     if (o.role) d.role = *o.role;
@@ -1348,6 +1391,7 @@ std::string WriteDescriptionsYaml(const Skeleton& skeleton,
     if (d.part == BodyPart::kLegPair) out << YAML::Key << "pair" << YAML::Value << d.pair;
     out << YAML::Key << "level" << YAML::Value << ChainLevelName(d.level);
     out << YAML::Key << "segment" << YAML::Value << LimbSegmentName(d.segment);
+    if (d.segment == LimbSegment::kDigit) out << YAML::Key << "digit" << YAML::Value << d.digit;
     out << YAML::Key << "role" << YAML::Value << YAML::DoubleQuoted << d.role;
     out << YAML::Key << "text" << YAML::Value << YAML::DoubleQuoted << d.text;
     out << YAML::EndMap;

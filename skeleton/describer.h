@@ -58,6 +58,8 @@ struct JointDescription {
   JointSide side = JointSide::kCenter;
   BodyPart part = BodyPart::kAppendage;
   int pair = 0;  // kLegPair only: 1 = frontmost pair
+  // kDigit only: 1 = thumb or big toe, 2 = index, 3 = middle, 4 = ring, 5 = little; 0 unknown.
+  int digit = 0;
   ChainLevel level = ChainLevel::kMiddle;
   LimbSegment segment = LimbSegment::kMain;
   std::string role;  // the function clause, e.g. "it touches the ground during locomotion"
@@ -107,6 +109,7 @@ struct JointDescriptionOverride {
   std::optional<JointSide> side;
   std::optional<BodyPart> part;
   std::optional<int> pair;
+  std::optional<int> digit;
   std::optional<ChainLevel> level;
   std::optional<LimbSegment> segment;
   std::optional<std::string> role;
@@ -123,6 +126,7 @@ struct DescriptionOverrides {
 //   joints:
 //     Hand_L: "distal segment of the left front limb (arm), it reaches and grasps"
 //     Tail3: {side: center, part: tail, level: tip, role: "it balances the body", text: "..."}
+// Fields: text, side, part, pair (leg pairs), level, segment, digit (digits), role.
 // Unknown keys, bad values and malformed YAML are errors naming the file, line and key path.
 Result<DescriptionOverrides> ReadDescriptionOverridesFile(const std::string& path);
 Result<DescriptionOverrides> ReadDescriptionOverridesString(const std::string& yaml,

@@ -273,6 +273,98 @@ TEST(DescriberTest, AMislabelledJointInsideALimbFollowsItsLimbAndIsFlagged) {
   EXPECT_EQ(d[b.skeleton.Find("Thumb_L")].side, JointSide::kRight);
 }
 
+// A named hand: Hand_L with thumb, index and little finger chains.
+RigBuilder NamedArm() {
+  RigBuilder b;
+  const int chest = b.Add("Chest", -1, {0, 1.4, 0});
+  b.Add("Head", chest, {0, 1.7, 0});
+  int j = b.Add("UpperArm_L", chest, {0.2, 1.5, 0});
+  j = b.Add("LowerArm_L", j, {0.45, 1.5, 0});
+  const int hand = b.Add("Hand_L", j, {0.7, 1.5, 0});
+  j = b.Add("Thumb1_L", hand, {0.72, 1.5, 0.04});
+  j = b.Add("Thumb2_L", j, {0.75, 1.5, 0.06});
+  b.Add("Thumb3_L", j, {0.78, 1.5, 0.07});
+  j = b.Add("Index1_L", hand, {0.8, 1.5, 0.02});
+  b.Add("Index2_L", j, {0.84, 1.5, 0.02});
+  b.Add("Pinky1_L", hand, {0.78, 1.5, -0.03});
+  return b;
+}
+
+TEST(DescriberTest, DigitsAreNumberedWithTheirLevel) {
+  const RigBuilder b = NamedArm();
+  const auto d = b.Describe();
+  auto of = [&](const char* name) { return d[b.skeleton.Find(name)]; };
+  EXPECT_EQ(of("Hand_L").level, ChainLevel::kDistal);
+  EXPECT_EQ(of("Hand_L").segment, LimbSegment::kMain);
+  EXPECT_EQ(of("Thumb1_L").digit, 1);
+  EXPECT_EQ(of("Thumb1_L").level, ChainLevel::kBase);
+  EXPECT_EQ(of("Thumb2_L").level, ChainLevel::kMiddle);
+  EXPECT_EQ(of("Thumb3_L").text,
+            "tip of the first digit of the left front limb (arm), it opposes the other digits to "
+            "grip");
+  EXPECT_EQ(of("Index2_L").digit, 2);
+  EXPECT_EQ(of("Index2_L").level, ChainLevel::kTip);
+  EXPECT_EQ(of("Pinky1_L").digit, 5);
+  EXPECT_EQ(of("Pinky1_L").segment, LimbSegment::kDigit);
+}
+
+TEST(DescriberTest, BonesPlantedOnTheGroundOffTheRootAreGroundTargets) {
+  // Quaternius style: the root sits on the ground, the body above it, IK feet hang off the root.
+  RigBuilder b;
+  const int root = b.Add("root", -1, {0, 0, 0});
+  const int body = b.Add("Body", root, {0, 1.0, 0});
+  b.Add("Head", body, {0, 1.3, 0.3});
+  for (const char* side : {"_L", "_R"}) {
+    const double s = side[1] == 'L' ? 1 : -1;
+    int j = b.Add(std::string("UpperLeg") + side, body, {0.2 * s, 0.9, 0});
+    b.Add(std::string("LowerLeg") + side, j, {0.2 * s, 0.45, 0});
+  }
+  b.Add("Foot_L", root, {0.2, 0.02, 0});
+  b.Add("Bone", root, {-0.2, 0.0, 0});  // unnamed, on the ground, off the root
+  const auto d = b.Describe();
+  const auto& foot = d[b.skeleton.Find("Foot_L")];
+  EXPECT_EQ(foot.segment, LimbSegment::kGroundTarget) << foot.text;
+  EXPECT_EQ(foot.part, BodyPart::kHindLeg) << foot.text;
+  EXPECT_EQ(foot.text,
+            "ground contact target of the left hind limb (leg), it marks where the limb's end "
+            "meets the ground");
+  const auto& bone = d[b.skeleton.Find("Bone")];
+  EXPECT_EQ(bone.segment, LimbSegment::kGroundTarget) << bone.text;
+  EXPECT_EQ(bone.side, JointSide::kRight) << bone.text;
+  // The legs end in the air in the rest pose; their targets make them legs that reach the ground.
+  EXPECT_EQ(d[b.skeleton.Find("LowerLeg_L")].level, ChainLevel::kDistal);
+  EXPECT_NE(d[b.skeleton.Find("LowerLeg_L")].text.find("touches the ground"), std::string::npos);
+}
+
+TEST(DescriberTest, NamedPartsOfHeadsWingsFinsAndTails) {
+  RigBuilder b;
+  const int root = b.Add("Root", -1, {0, 1, 0});
+  const int thorax = b.Add("Thorax", root, {0, 1, 0.2});
+  const int head = b.Add("Head", thorax, {0, 1.1, 0.4});
+  b.Add("Jaw", head, {0, 1.05, 0.45});
+  b.Add("Tongue1", head, {0, 1.06, 0.46});
+  b.Add("Eye_L", head, {0.03, 1.12, 0.45});
+  int ear = b.Add("Ear1_R", head, {-0.05, 1.15, 0.4});
+  b.Add("Ear2_R", ear, {-0.08, 1.2, 0.4});
+  int wing = b.Add("Wing_L", thorax, {0.1, 1.1, 0.2});
+  b.Add("Wing2_L", wing, {0.6, 1.2, 0.2});
+  b.Add("Fin_R", thorax, {-0.1, 0.9, 0.2});
+  int tail = b.Add("Tail1", root, {0, 1, -0.3});
+  b.Add("Sting", tail, {0, 0.95, -0.6});
+  const auto d = b.Describe();
+  auto of = [&](const char* name) { return d[b.skeleton.Find(name)]; };
+  EXPECT_EQ(of("Jaw").part, BodyPart::kJaw);
+  EXPECT_EQ(of("Tongue1").part, BodyPart::kTongue);
+  EXPECT_EQ(of("Eye_L").part, BodyPart::kEye);
+  EXPECT_EQ(of("Eye_L").text, "left eye, it aims the gaze");
+  EXPECT_EQ(of("Ear2_R").text, "tip of the right ear, it turns to catch sounds");
+  EXPECT_EQ(of("Wing2_L").part, BodyPart::kWing);
+  EXPECT_EQ(of("Wing2_L").side, JointSide::kLeft);
+  EXPECT_EQ(of("Fin_R").part, BodyPart::kFin);
+  EXPECT_EQ(of("Sting").part, BodyPart::kTail);
+  EXPECT_EQ(of("Sting").level, ChainLevel::kTip);
+}
+
 TEST(DescriberTest, IsDeterministic) {
   const RigBuilder b = UnnamedQuadruped();
   const auto a = b.Describe(), c = b.Describe();
@@ -350,6 +442,17 @@ TEST(DescriberTest, OverrideErrorsNameFileAndKey) {
 }
 
 TEST(DescriberTest, WrittenYamlReadsBackToTheSameDescriptions) {
+  for (const RigBuilder& rig : {NamedArm(), UnnamedBiped()}) {
+    const auto d = rig.Describe();
+    auto o = ReadDescriptionOverridesString(WriteDescriptionsYaml(rig.skeleton, d), "w.yaml");
+    ASSERT_TRUE(o.ok()) << o.status().message();
+    std::vector<JointDescription> blank(d.size());
+    ASSERT_TRUE(ApplyDescriptionOverrides(*o, rig.skeleton, &blank).ok());
+    for (size_t j = 0; j < d.size(); ++j) {
+      EXPECT_EQ(blank[j].text, d[j].text);
+      EXPECT_EQ(blank[j].digit, d[j].digit) << d[j].text;
+    }
+  }
   const RigBuilder b = UnnamedQuadruped();
   const auto d = b.Describe();
   const std::string yaml = WriteDescriptionsYaml(b.skeleton, d, "quadruped");
@@ -384,7 +487,8 @@ TEST(DescriberTest, WrittenYamlReadsBackToTheSameDescriptions) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Real data: one clip per manifest skeleton (and per naming variant), canonical frame-0 pose.
+// Real data: one clip per manifest skeleton (and per naming variant), in canonical form with
+// the rig profiles of configs/rigs (reference pose, axes) as the pipeline makes it.
 // ---------------------------------------------------------------------------------------------
 
 struct DescribedRig {
@@ -415,7 +519,8 @@ const std::vector<DescribedRig>& RealRigs() {
     std::ifstream manifest(data + "manifest.jsonl");
     std::string line;
     std::set<std::string> seen;
-    std::set<std::string> species;
+    const auto profiles = LoadRigProfiles(std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs");
+    EXPECT_TRUE(profiles.ok()) << profiles.status().message();
     while (std::getline(manifest, line)) {
       std::string name = JsonField(line, "skeleton");
       const std::string file = JsonField(line, "file");
@@ -427,8 +532,9 @@ const std::vector<DescribedRig>& RealRigs() {
         ADD_FAILURE() << bvh.status().message();
         continue;
       }
-      RigProfile profile = DefaultRigProfile();
-      profile.reference_pose.kind = ReferencePoseKind::kFrame;  // frame 0: a real posture
+      // The rig's profile from configs/rigs (the pipeline's own), else the default one.
+      const RigProfile* known = profiles.ok() ? FindRigProfile(*profiles, bvh->skeleton) : nullptr;
+      const RigProfile profile = known ? *known : DefaultRigProfile();
       auto rig = MakeCanonicalRig(bvh->skeleton, bvh->motion, profile);
       if (!rig.ok()) {
         ADD_FAILURE() << file << ": " << rig.status().message();
@@ -654,7 +760,7 @@ TEST(DescriberRealDataTest, ExampleOverrideFileAppliesToItsRig) {
   ASSERT_TRUE(ApplyDescriptionOverrides(*o, knight->skeleton, &d).ok());
   const int thumb = knight->Find("Thumb_R");
   EXPECT_EQ(d[thumb].text,
-            "digit at the end of the left front limb (arm), it opposes the fingers to grip");
+            "tip of the first digit of the left front limb (arm), it opposes the fingers to grip");
   EXPECT_NE(d[knight->Find("Head")].text.find("helmet"), std::string::npos);
 }
 
@@ -680,14 +786,11 @@ TEST(DescriberRealDataTest, DescribesEveryRigInMicroseconds) {
     std::ofstream out(path);
     out << "# Joint descriptions of every rig in the data\n\n"
         << "Made by the joint describer (skeleton/describer.h) from the joint names and the\n"
-        << "canonical frame-0 pose of the first clip of each manifest `skeleton` (CMU 131_* "
-           "listed\n"
-        << "apart: other joint names). Regenerate: "
-           "`ANYRIG_DESCRIPTIONS_MD=$PWD/results/joint_descriptions.md\n"
-        << "build/tests/skeleton_tests "
-           "--gtest_filter=DescriberRealDataTest.DescribesEveryRigInMicroseconds`.\n"
-        << "A joint marked (name says otherwise) has a side in its name that its limb "
-           "contradicts.\n";
+        << "canonical reference pose (rig profiles of configs/rigs) of the first clip of each\n"
+        << "manifest `skeleton`; CMU 131_* is listed apart (other joint names). Regenerate:\n"
+        << "`ANYRIG_DESCRIPTIONS_MD=$PWD/results/joint_descriptions.md build/tests/skeleton_tests\n"
+        << "--gtest_filter=DescriberRealDataTest.DescribesEveryRigInMicroseconds`.\n"
+        << "(name says otherwise): the joint's name states a side that its limb contradicts.\n";
     for (const auto& r : RealRigs()) {
       out << "\n## " << r.name << " (" << r.file << ", " << r.skeleton.num_joints()
           << " joints)\n\n";
