@@ -361,8 +361,12 @@ Result<int> FindMotionRoot(const Skeleton& skeleton, const Motion& motion,
   if (!pinned_name.empty()) {
     const int m = skeleton.Find(pinned_name);
     if (m < 0) return Status::Error("motion_root '" + pinned_name + "' is not a joint of the rig");
+    // A pinned root with position channels can absorb ancestors that move (Bandai's run
+    // clips translate joint_Root): world positions stay exact, the ancestors come back still.
+    const bool absorbs = skeleton.HasPositionChannels(m);
     for (int a = skeleton.parents[m]; a >= 0; a = skeleton.parents[a]) {
-      const std::string why = FoldBlocker(skeleton, motion, a);
+      std::string why = FoldBlocker(skeleton, motion, a);
+      if (absorbs && why == "moves in this motion") why.clear();
       if (!why.empty()) {
         return Status::Error("motion_root '" + pinned_name + "': its ancestor '" +
                              skeleton.names[a] + "' " + why + ", so it cannot be folded");

@@ -34,8 +34,8 @@ struct CanonicalRig {
   Skeleton skeleton;   // canonical rig: joint k is source joint motion_root + k
 
   // Source index of the motion root (canonical joint 0). Source joints [0, motion_root) are
-  // static single-child ancestors, folded away; their constant local transforms are here so
-  // FromCanonical can put them back.
+  // single-child ancestors, folded away; their local transforms in frame 0 of the motion
+  // MakeCanonicalRig saw (rest pose without one) are here so FromCanonical can put them back.
   int motion_root = 0;
   std::vector<Eigen::Quaterniond> folded_rotations;  // [motion_root]
   std::vector<Eigen::Vector3d> folded_translations;  // [motion_root]
@@ -62,7 +62,10 @@ struct CanonicalRig {
 // The motion root of `skeleton` in `motion`: walking down from joint 0 through joints that are
 // static (constant rotation and translation in every frame), have one child joint and no End
 // Site, the first joint whose translation moves; joint 0 when the walk ends before one. With
-// `pinned_name` set, that joint, checked to be reachable through such static ancestors.
+// `pinned_name` set, that joint, checked to be reachable through single-child ancestors
+// without End Sites that are static, or may move when the pinned joint has position channels
+// (Bandai's run clips translate joint_Root): FromCanonical then returns the ancestors at
+// their frame-0 transform and puts all motion into the motion root, world positions exact.
 Result<int> FindMotionRoot(const Skeleton& skeleton, const Motion& motion,
                            const std::string& pinned_name = "");
 
