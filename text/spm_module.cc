@@ -1,0 +1,156 @@
+// anyrig_spm.so: the only code in anyrig that links SentencePiece (see spm_module_api.h).
+// It writes unigram ModelProtos by hand (the protobuf wire format of the few fields we need,
+// since Debian ships no sentencepiece_model.pb.h) and wraps SentencePieceProcessor.
+#include <sentencepiece_processor.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "text/spm_module_api.h"
+
+// Exported by libsentencepiece_train; its header is not installed by Debian. It returns the
+// precompiled character map of a built-in normalisation rule such as "nfkc".
+namespace sentencepiece::normalizer {
+class Builder {
+ public:
+  static util::Status GetPrecompiledCharsMap(std::string_view name, std::string* output);
+};
+}  // namespace sentencepiece::normalizer
+
+struct AnyrigSpmProcessor {
+  sentencepiece::SentencePieceProcessor processor;
+};
+
+namespace {
+
+int Fail(const std::string& message, char* error, size_t error_size) {
+  if (error != nullptr && error_size > 0) {
+    const size_t n = std::min(message.size(), error_size - 1);
+    std::memcpy(error, message.data(), n);
+    error[n] = '\0';
+  }
+  return -1;
+}
+
+// Minimal protobuf writer: varints, length-delimited fields and fixed32 floats.
+class ProtoWriter {
+ public:
+  void Varint(uint64_t value) {
+    while (value >= 0x80) {
+      bytes_.push_back(static_cast<char>((value & 0x7f) | 0x80));
+      value >>= 7;
+    }
+    bytes_.push_back(static_cast<char>(value));
+  }
+  void Tag(int field, int wire_type) { Varint((static_cast<uint64_t>(field) << 3) | wire_type); }
+  void VarintField(int field, uint64_t value) {
+    Tag(field, 0);
+    Varint(value);
+  }
+  void BytesField(int field, std::string_view value) {
+    Tag(field, 2);
+    Varint(value.size());
+    bytes_.append(value.data(), value.size());
+  }
+  void FloatField(int field, float value) {
+    Tag(field, 5);
+    uint32_t bits;
+    std::memcpy(&bits, &value, sizeof(bits));
+    for (int i = 0; i < 4; ++i) bytes_.push_back(static_cast<char>((bits >> (8 * i)) & 0xff));
+  }
+  const std::string& bytes() const { return bytes_; }
+
+ private:
+  std::string bytes_;
+};
+
+int BuildUnigramModel(int count, const char* const* pieces, const float* scores, const int* types,
+                      const char* normalization_rule, char** model, size_t* model_size,
+                      char* error, size_t error_size) {
+  try {
+    if (count <= 0 || pieces == nullptr || scores == nullptr || types == nullptr) {
+      return Fail("build_unigram_model: empty vocabulary", error, error_size);
+    }
+    ProtoWriter proto;
+    for (int i = 0; i < count; ++i) {
+      ProtoWriter piece;  // ModelProto.SentencePiece
+      piece.BytesField(1, pieces[i]);
+      piece.FloatField(2, scores[i]);
+      piece.VarintField(3, static_cast<uint64_t>(types[i]));
+      proto.BytesField(1, piece.bytes());
+    }
+    ProtoWriter trainer;  // TrainerSpec: unigram; unk 0, bos 1, eos 2 are the defaults.
+    trainer.VarintField(3, 1);
+    trainer.VarintField(4, static_cast<uint64_t>(count));
+    proto.BytesField(2, trainer.bytes());
+
+    const std::string rule = normalization_rule != nullptr ? normalization_rule : "identity";
+    std::string charsmap;
+    const auto status = sentencepiece::normalizer::Builder::GetPrecompiledCharsMap(rule, &charsmap);
+    if (!status.ok()) {
+      return Fail("normalization rule '" + rule + "': " + status.ToString(), error, error_size);
+    }
+    ProtoWriter normalizer;  // NormalizerSpec
+    normalizer.BytesField(1, rule);
+    normalizer.BytesField(2, charsmap);
+    normalizer.VarintField(3, 0);  // add_dummy_prefix: the caller adds U+2581 itself
+    normalizer.VarintField(4, 0);  // remove_extra_whitespaces: keep every space
+    normalizer.VarintField(5, 1);  // escape_whitespaces: ' ' -> U+2581
+    proto.BytesField(3, normalizer.bytes());
+
+    *model_size = proto.bytes().size();
+    *model = static_cast<char*>(std::malloc(*model_size));
+    if (*model == nullptr) return Fail("out of memory", error, error_size);
+    std::memcpy(*model, proto.bytes().data(), *model_size);
+    return 0;
+  } catch (const std::exception& e) {
+    return Fail(std::string("build_unigram_model: ") + e.what(), error, error_size);
+  }
+}
+
+void FreeBuffer(char* buffer) { std::free(buffer); }
+
+int Load(const char* model, size_t model_size, AnyrigSpmProcessor** processor, char* error,
+         size_t error_size) {
+  try {
+    auto loaded = std::make_unique<AnyrigSpmProcessor>();
+    const auto status =
+        loaded->processor.LoadFromSerializedProto(std::string_view(model, model_size));
+    if (!status.ok()) return Fail("SentencePiece: " + status.ToString(), error, error_size);
+    *processor = loaded.release();
+    return 0;
+  } catch (const std::exception& e) {
+    return Fail(std::string("SentencePiece load: ") + e.what(), error, error_size);
+  }
+}
+
+void Unload(AnyrigSpmProcessor* processor) { delete processor; }
+
+int Encode(const AnyrigSpmProcessor* processor, const char* text, size_t text_size, int32_t* ids,
+           size_t capacity, size_t* count, char* error, size_t error_size) {
+  try {
+    std::vector<int> encoded;
+    const auto status = processor->processor.Encode(std::string_view(text, text_size), &encoded);
+    if (!status.ok()) return Fail("SentencePiece: " + status.ToString(), error, error_size);
+    *count = encoded.size();
+    for (size_t i = 0; i < encoded.size() && i < capacity; ++i) ids[i] = encoded[i];
+    return 0;
+  } catch (const std::exception& e) {
+    return Fail(std::string("SentencePiece encode: ") + e.what(), error, error_size);
+  }
+}
+
+const AnyrigSpmApi kApi = {ANYRIG_SPM_API_VERSION, BuildUnigramModel, FreeBuffer, Load, Unload,
+                           Encode};
+
+}  // namespace
+
+extern "C" __attribute__((visibility("default"))) const AnyrigSpmApi* anyrig_spm_api(void) {
+  return &kApi;
+}
