@@ -1223,6 +1223,15 @@ Result<std::vector<JointDescription>> DescribeJoints(
                            "' has a parent that does not come before it");
     }
   }
+  for (int j = 0; j < joints; ++j) {
+    if (!joint_positions[j].allFinite()) {
+      return Status::Error("DescribeJoints: rest position of joint '" + skeleton.names[j] +
+                           "' is not finite");
+    }
+  }
+  for (const Eigen::Vector3d& p : end_site_positions) {
+    if (!p.allFinite()) return Status::Error("DescribeJoints: an End Site position is not finite");
+  }
   Analysis analysis(skeleton, joint_positions, end_site_positions, options);
   return analysis.Run();
 }

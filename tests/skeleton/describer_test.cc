@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -116,6 +117,10 @@ TEST(DescriberTest, SizeMismatchIsAnError) {
   b = UnnamedBiped();
   result = DescribeJoints(b.skeleton, b.positions, {Vector3d::Zero()});
   EXPECT_FALSE(result.ok());
+  b.positions[3].y() = std::nan("");
+  result = DescribeJoints(b.skeleton, b.positions);
+  ASSERT_FALSE(result.ok());
+  EXPECT_NE(result.status().message().find("Bone.003"), std::string::npos);
 }
 
 TEST(DescriberTest, UnnamedBipedFromGeometryOnly) {
