@@ -5,6 +5,8 @@
 //   anyrig bvh describe FILE [-o joints.yaml]
 //
 // Exit codes: 0 ok, 1 a problem with the input (the message names file and line), 2 usage.
+#include <sys/stat.h>
+
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -13,8 +15,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <sys/stat.h>
 
 #include "app/command.h"
 #include "skeleton/bvh.h"
@@ -37,10 +37,10 @@ constexpr int kExitUsage = 2;
 // ---- A small option parser: --name VALUE, --name=VALUE, flags; anything unknown is an error.
 
 struct OptionSpec {
-  std::string name;         // "--fps"
-  std::string short_name;   // "-o" or empty
-  std::string value_name;   // "N"; empty for a flag
-  std::string help;         // one line, with the live default where there is one
+  std::string name;        // "--fps"
+  std::string short_name;  // "-o" or empty
+  std::string value_name;  // "N"; empty for a flag
+  std::string help;        // one line, with the live default where there is one
 };
 
 struct ParsedArgs {
@@ -56,8 +56,8 @@ struct ParsedArgs {
 };
 
 // Returns false (after printing the problem) on an unknown option or a missing value.
-bool ParseArgs(const std::vector<std::string>& args, size_t first, const std::vector<OptionSpec>& specs,
-               const std::string& command, ParsedArgs* out) {
+bool ParseArgs(const std::vector<std::string>& args, size_t first,
+               const std::vector<OptionSpec>& specs, const std::string& command, ParsedArgs* out) {
   for (size_t i = first; i < args.size(); ++i) {
     const std::string& arg = args[i];
     if (arg == "--help" || arg == "-h") {
@@ -95,8 +95,8 @@ bool ParseArgs(const std::vector<std::string>& args, size_t first, const std::ve
       }
     } else if (!has_inline_value) {
       if (i + 1 >= args.size()) {
-        std::cerr << "anyrig " << command << ": option " << spec->name << " needs a value " << spec->value_name
-                  << "\n";
+        std::cerr << "anyrig " << command << ": option " << spec->name << " needs a value "
+                  << spec->value_name << "\n";
         return false;
       }
       value = args[++i];
@@ -167,7 +167,8 @@ std::vector<OptionSpec> ProfileOptions() {
 // the default folder when it exists), else the default profile (axes detected, unit unknown).
 Result<RigProfile> ChooseProfile(const ParsedArgs& parsed, const Skeleton& skeleton) {
   if (parsed.Has("--profile")) return LoadRigProfile(parsed.Get("--profile"));
-  const std::string dir = parsed.Has("--profiles") ? parsed.Get("--profiles") : DefaultProfilesDir();
+  const std::string dir =
+      parsed.Has("--profiles") ? parsed.Get("--profiles") : DefaultProfilesDir();
   if (!IsDirectory(dir)) {
     if (parsed.Has("--profiles")) return Status::Error(dir + ": not a folder of rig profiles");
     return DefaultRigProfile();
@@ -187,7 +188,8 @@ std::string AxisName(const Eigen::Vector3d& v) {
       }
     }
   }
-  return "[" + FormatNumber(v.x(), 4) + ", " + FormatNumber(v.y(), 4) + ", " + FormatNumber(v.z(), 4) + "]";
+  return "[" + FormatNumber(v.x(), 4) + ", " + FormatNumber(v.y(), 4) + ", " +
+         FormatNumber(v.z(), 4) + "]";
 }
 
 // Descriptions of the canonical rig's joints (the joints the model sees), from its rest pose,
@@ -247,16 +249,17 @@ int RunInfo(const std::vector<std::string>& args) {
   }
   std::ostringstream out;
   out << "file:          " << path << "\n";
-  out << "joints:        " << sk.num_joints() << " (root " << sk.names[0] << ", " << sk.end_sites.size()
-      << " End Sites)\n";
+  out << "joints:        " << sk.num_joints() << " (root " << sk.names[0] << ", "
+      << sk.end_sites.size() << " End Sites)\n";
   out << "channels:      " << num_channels << " per frame; " << with_positions
       << " joints with position channels; rotation order";
-  for (const auto& [order, count] : orders) out << " " << (order.empty() ? "none" : order) << " x" << count;
+  for (const auto& [order, count] : orders)
+    out << " " << (order.empty() ? "none" : order) << " x" << count;
   out << "\n";
-  out << "frames:        " << motion.num_frames << (motion.num_frames == 0 ? " (a rig without motion)" : "")
-      << "\n";
-  out << "fps:           " << FormatNumber(motion.fps) << " (Frame Time " << FormatNumber(1.0 / motion.fps)
-      << " s)\n";
+  out << "frames:        " << motion.num_frames
+      << (motion.num_frames == 0 ? " (a rig without motion)" : "") << "\n";
+  out << "fps:           " << FormatNumber(motion.fps) << " (Frame Time "
+      << FormatNumber(1.0 / motion.fps) << " s)\n";
   out << "duration:      " << FormatNumber(motion.num_frames / motion.fps, 5) << " s\n";
   Result<RigProfile> profile = ChooseProfile(parsed, sk);
   if (!profile.ok()) {
@@ -267,7 +270,8 @@ int RunInfo(const std::vector<std::string>& args) {
   std::vector<JointDescription> descriptions;
   if (rig.ok()) {
     out << "rig profile:   " << rig->profile_name
-        << (profile->file.empty() ? std::string(" (built in)") : " (" + profile->file + ")") << "\n";
+        << (profile->file.empty() ? std::string(" (built in)") : " (" + profile->file + ")")
+        << "\n";
     out << "height:        " << FormatNumber(rig->height) << " units";
     if (rig->cm_per_unit) out << " (" << FormatNumber(rig->height * *rig->cm_per_unit, 4) << " cm)";
     out << ", reference pose: " << rig->reference_source << "\n";
@@ -287,7 +291,8 @@ int RunInfo(const std::vector<std::string>& args) {
   } else {
     // A rig the canonical form cannot handle still has a readable BVH: say why, go on.
     std::cerr << "warning: canonical form: " << rig.status().message() << "\n";
-    out << "height:        unknown (no canonical form)\nup axis:       unknown\nmotion root:   unknown\n";
+    out << "height:        unknown (no canonical form)\nup axis:       unknown\nmotion root:   "
+           "unknown\n";
   }
   out << "warnings:      " << file->warnings.size() << "\n";
   if (parsed.Has("--joints")) {
@@ -314,17 +319,19 @@ int RunInfo(const std::vector<std::string>& args) {
 const std::vector<OptionSpec>& ConvertOptions() {
   static const std::vector<OptionSpec> specs = [] {
     std::vector<OptionSpec> v = {
-      {"--output", "-o", "OUT", "output BVH file (required; written atomically)"},
-      {"--fps", "", "N", "resample to N frames per second (default: keep the source fps)"},
-      {"--order", "", "ORDER", "Euler order for every joint, e.g. ZYX (default: each joint's own)"},
-      {"--portable", "", "",
-       "unique names without spaces, position channels only where translation moves\n" +
-           std::string(27, ' ') + "(default: keep the source layout)"},
-      {"--precision", "", "D",
-       "significant digits of the numbers written (default: " + std::to_string(BvhWriteOptions{}.precision) + ")"},
-      {"--via-features", "", "",
-       "pass the motion through canonical form and motion features and back\n" + std::string(27, ' ') +
-           "(checks the feature inverse on this rig)"},
+        {"--output", "-o", "OUT", "output BVH file (required; written atomically)"},
+        {"--fps", "", "N", "resample to N frames per second (default: keep the source fps)"},
+        {"--order", "", "ORDER",
+         "Euler order for every joint, e.g. ZYX (default: each joint's own)"},
+        {"--portable", "", "",
+         "unique names without spaces, position channels only where translation moves\n" +
+             std::string(27, ' ') + "(default: keep the source layout)"},
+        {"--precision", "", "D",
+         "significant digits of the numbers written (default: " +
+             std::to_string(BvhWriteOptions{}.precision) + ")"},
+        {"--via-features", "", "",
+         "pass the motion through canonical form and motion features and back\n" +
+             std::string(27, ' ') + "(checks the feature inverse on this rig)"},
     };
     for (OptionSpec& o : ProfileOptions()) v.push_back(o);
     return v;
@@ -334,8 +341,8 @@ const std::vector<OptionSpec>& ConvertOptions() {
 
 // BVH -> canonical form -> 26-D features -> 14-D output -> motion -> source rig, and a line
 // on stderr with the largest joint position change (a check of the whole inverse chain).
-Result<Motion> ThroughFeatures(const ParsedArgs& parsed, const Skeleton& skeleton, const Motion& motion,
-                               const std::string& name) {
+Result<Motion> ThroughFeatures(const ParsedArgs& parsed, const Skeleton& skeleton,
+                               const Motion& motion, const std::string& name) {
   Result<RigProfile> profile = ChooseProfile(parsed, skeleton);
   if (!profile.ok()) return profile.status();
   Result<CanonicalRig> rig = MakeCanonicalRig(skeleton, motion, *profile);
@@ -344,7 +351,8 @@ Result<Motion> ThroughFeatures(const ParsedArgs& parsed, const Skeleton& skeleto
   const Motion canonical = ToCanonical(*rig, motion, ground);
   Result<DynamicFeatures> features = ComputeDynamicFeatures(rig->skeleton, canonical);
   if (!features.ok()) return features.status().WithPrefix(name + ": features");
-  Result<Motion> decoded = OutputToMotion(rig->skeleton, DynamicToOutput(*features), MotionRootStart(canonical, 0));
+  Result<Motion> decoded =
+      OutputToMotion(rig->skeleton, DynamicToOutput(*features), MotionRootStart(canonical, 0));
   if (!decoded.ok()) return decoded.status().WithPrefix(name + ": feature inverse");
   decoded->fps = canonical.fps;
   Motion back = FromCanonical(*rig, *decoded, ground);
@@ -359,7 +367,8 @@ Result<Motion> ThroughFeatures(const ParsedArgs& parsed, const Skeleton& skeleto
 }
 
 void ConvertHelp(std::ostream& out) {
-  out << "usage: anyrig bvh convert IN -o OUT [--fps N] [--order ZYX] [--portable] [--via-features]\n\n"
+  out << "usage: anyrig bvh convert IN -o OUT [--fps N] [--order ZYX] [--portable] "
+         "[--via-features]\n\n"
          "Reads IN and writes it as OUT. By default the source layout (names, channel lists and\n"
          "orders, OFFSETs, End Sites) is kept, so OUT re-reads to the same joint positions.\n\n"
          "options:\n";
@@ -393,7 +402,8 @@ int RunConvert(const std::vector<std::string>& args) {
     char* end = nullptr;
     const long digits = std::strtol(text.c_str(), &end, 10);
     if (text.empty() || *end != '\0' || digits < 1 || digits > 17) {
-      std::cerr << "anyrig bvh convert: --precision must be an integer 1..17, got '" << text << "'\n";
+      std::cerr << "anyrig bvh convert: --precision must be an integer 1..17, got '" << text
+                << "'\n";
       return kExitUsage;
     }
     write.precision = static_cast<int>(digits);
@@ -404,7 +414,8 @@ int RunConvert(const std::vector<std::string>& args) {
     char* end = nullptr;
     const double v = std::strtod(text.c_str(), &end);
     if (text.empty() || *end != '\0' || !std::isfinite(v) || v <= 0.0 || v > 10000.0) {
-      std::cerr << "anyrig bvh convert: --fps must be a positive number up to 10000, got '" << text << "'\n";
+      std::cerr << "anyrig bvh convert: --fps must be a positive number up to 10000, got '" << text
+                << "'\n";
       return kExitUsage;
     }
     fps = v;
@@ -427,7 +438,8 @@ int RunConvert(const std::vector<std::string>& args) {
   if (fps) {
     Result<Motion> resampled = ResampleMotion(motion, *fps);
     if (!resampled.ok()) {
-      std::cerr << "anyrig bvh convert: " << in << ": --fps: " << resampled.status().message() << "\n";
+      std::cerr << "anyrig bvh convert: " << in << ": --fps: " << resampled.status().message()
+                << "\n";
       return kExitInput;
     }
     motion = std::move(resampled).value();
@@ -449,8 +461,8 @@ int RunConvert(const std::vector<std::string>& args) {
     std::cerr << "anyrig bvh convert: " << written.message() << "\n";
     return kExitInput;
   }
-  std::cerr << "wrote " << out << ": " << file->skeleton.num_joints() << " joints, " << motion.num_frames
-            << " frames at " << FormatNumber(motion.fps) << " fps\n";
+  std::cerr << "wrote " << out << ": " << file->skeleton.num_joints() << " joints, "
+            << motion.num_frames << " frames at " << FormatNumber(motion.fps) << " fps\n";
   return kExitOk;
 }
 
@@ -459,7 +471,8 @@ int RunConvert(const std::vector<std::string>& args) {
 const std::vector<OptionSpec>& DescribeOptions() {
   static const std::vector<OptionSpec> specs = [] {
     std::vector<OptionSpec> v = {
-        {"--output", "-o", "YAML", "write the descriptions as an editable YAML file (default: print)"},
+        {"--output", "-o", "YAML",
+         "write the descriptions as an editable YAML file (default: print)"},
     };
     for (OptionSpec& o : ProfileOptions()) v.push_back(o);
     return v;
@@ -483,7 +496,8 @@ int RunDescribe(const std::vector<std::string>& args) {
     return kExitOk;
   }
   if (parsed.positional.size() != 1) {
-    std::cerr << "anyrig bvh describe: expected one FILE, got " << parsed.positional.size() << "\n\n";
+    std::cerr << "anyrig bvh describe: expected one FILE, got " << parsed.positional.size()
+              << "\n\n";
     DescribeHelp(std::cerr);
     return kExitUsage;
   }
@@ -501,7 +515,8 @@ int RunDescribe(const std::vector<std::string>& args) {
   }
   Result<CanonicalRig> rig = MakeCanonicalRig(file->skeleton, file->motion, *profile);
   if (!rig.ok()) {
-    std::cerr << "anyrig bvh describe: " << path << ": canonical form: " << rig.status().message() << "\n";
+    std::cerr << "anyrig bvh describe: " << path << ": canonical form: " << rig.status().message()
+              << "\n";
     return kExitInput;
   }
   Result<std::vector<JointDescription>> descriptions = DescribeCanonical(*rig);
@@ -511,7 +526,8 @@ int RunDescribe(const std::vector<std::string>& args) {
   }
   if (parsed.Has("--output")) {
     const std::string out = parsed.Get("--output");
-    const Status s = WriteDescriptionsYamlFile(out, rig->skeleton, *descriptions, rig->profile_name);
+    const Status s =
+        WriteDescriptionsYamlFile(out, rig->skeleton, *descriptions, rig->profile_name);
     if (!s.ok()) {
       std::cerr << "anyrig bvh describe: " << s.message() << "\n";
       return kExitInput;

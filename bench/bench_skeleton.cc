@@ -12,14 +12,18 @@
 #include <vector>
 
 #include "skeleton/bvh.h"
+#include "skeleton/canonical.h"
 #include "skeleton/features.h"
 #include "skeleton/kinematics.h"
+#include "skeleton/rig_profile.h"
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
 
 std::string Field(const std::string& json, const std::string& key) {
   const std::string tag = "\"" + key + "\": \"";
@@ -43,8 +47,10 @@ int main(int argc, char** argv) {
     if (a == "--repeat" && i + 1 < argc) {
       repeat = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--help" || a == "-h") {
-      std::printf("usage: bench_skeleton [DATA_DIR] [--repeat N]\n  DATA_DIR default: %s\n  --repeat default: 3\n",
-                  data.c_str());
+      std::printf(
+          "usage: bench_skeleton [DATA_DIR] [--repeat N]\n  DATA_DIR default: %s\n  --repeat "
+          "default: 3\n",
+          data.c_str());
       return 0;
     } else {
       data = a;
@@ -68,8 +74,8 @@ int main(int argc, char** argv) {
     files.emplace_back(file, ss.str());
     total_bytes += files.back().second.size();
   }
-  std::printf("anyrig skeleton benchmark: %zu files, %.1f MB, best of %d runs, 1 thread\n\n", files.size(),
-              total_bytes / 1e6, repeat);
+  std::printf("anyrig skeleton benchmark: %zu files, %.1f MB, best of %d runs, 1 thread\n\n",
+              files.size(), total_bytes / 1e6, repeat);
 
   // Parse.
   std::vector<anyrig::BvhFile> parsed;
@@ -101,7 +107,8 @@ int main(int argc, char** argv) {
   for (int r = 0; r < repeat; ++r) {
     size_t bytes = 0;
     const auto start = Clock::now();
-    for (const anyrig::BvhFile& f : parsed) bytes += anyrig::WriteBvhString(f.skeleton, f.motion).size();
+    for (const anyrig::BvhFile& f : parsed)
+      bytes += anyrig::WriteBvhString(f.skeleton, f.motion).size();
     best_write = std::min(best_write, Seconds(start));
     written_bytes = bytes;
   }
@@ -118,15 +125,45 @@ int main(int argc, char** argv) {
     best_fk = std::min(best_fk, Seconds(start));
   }
 
-  // Feature extraction (26-D dynamic features) on the source rigs as read; the cost does not
-  // depend on the canonical form, only the thresholds do.
+  // Canonical form (rig profile from configs/rigs where one matches, else the default), then
+  // the 26-D dynamic features of the canonical motion, as the data pipeline does.
+  std::vector<anyrig::RigProfile> profiles;
+  const std::string profiles_dir = std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs";
+  if (anyrig::Result<std::vector<anyrig::RigProfile>> loaded = anyrig::LoadRigProfiles(profiles_dir);
+      loaded.ok()) {
+    profiles = std::move(loaded).value();
+  }
+  std::vector<anyrig::CanonicalRig> rigs;
+  rigs.reserve(parsed.size());
+  const auto rig_start = Clock::now();
+  for (const anyrig::BvhFile& f : parsed) {
+    const anyrig::RigProfile* match = anyrig::FindRigProfile(profiles, f.skeleton);
+    anyrig::Result<anyrig::CanonicalRig> rig = anyrig::MakeCanonicalRig(
+        f.skeleton, f.motion, match ? *match : anyrig::DefaultRigProfile());
+    if (!rig.ok()) {
+      std::fprintf(stderr, "bench_skeleton: canonical rig: %s\n", rig.status().message().c_str());
+      return 1;
+    }
+    rigs.push_back(std::move(rig).value());
+  }
+  const double rig_seconds = Seconds(rig_start);
+  double best_canonical = 1e300;
+  std::vector<anyrig::Motion> canonical(parsed.size());
+  for (int r = 0; r < repeat; ++r) {
+    const auto start = Clock::now();
+    for (size_t i = 0; i < parsed.size(); ++i) {
+      const double ground = anyrig::EstimateGroundLevel(rigs[i], parsed[i].motion);
+      canonical[i] = anyrig::ToCanonical(rigs[i], parsed[i].motion, ground);
+    }
+    best_canonical = std::min(best_canonical, Seconds(start));
+  }
   double best_features = 1e300;
   for (int r = 0; r < repeat; ++r) {
     anyrig::FeatureExtractor extractor;
     anyrig::DynamicFeatures features;
     const auto start = Clock::now();
-    for (const anyrig::BvhFile& f : parsed) {
-      const anyrig::Status s = extractor.Extract(f.skeleton, f.motion, &features);
+    for (size_t i = 0; i < parsed.size(); ++i) {
+      const anyrig::Status s = extractor.Extract(rigs[i].skeleton, canonical[i], &features);
       if (!s.ok()) {
         std::fprintf(stderr, "bench_skeleton: features: %s\n", s.message().c_str());
         return 1;
@@ -140,14 +177,20 @@ int main(int argc, char** argv) {
   std::printf("|%s|%s|%s|%s\n", std::string(40, '-').c_str(), std::string(14, '-').c_str(),
               std::string(11, '-').c_str(), std::string(40, '-').c_str());
   char note[160];
-  std::snprintf(note, sizeof(note), "%.1f MB in %.3f s (from memory)", total_bytes / 1e6, best_parse);
+  std::snprintf(note, sizeof(note), "%.1f MB in %.3f s (from memory)", total_bytes / 1e6,
+                best_parse);
   Row("BVH parse", total_bytes / 1e6 / best_parse, "MB/s", note);
   Row("BVH parse", total_frames / best_parse, "frames/s", std::to_string(total_frames) + " frames");
-  std::snprintf(note, sizeof(note), "%.1f MB in %.3f s (keep layout, to a string)", written_bytes / 1e6, best_write);
+  std::snprintf(note, sizeof(note), "%.1f MB in %.3f s (keep layout, to a string)",
+                written_bytes / 1e6, best_write);
   Row("BVH write", written_bytes / 1e6 / best_write, "MB/s", note);
   std::snprintf(note, sizeof(note), "%.2e joint-frames/s", total_joint_frames / best_fk);
   Row("forward kinematics", total_frames / best_fk, "frames/s", note);
-  std::snprintf(note, sizeof(note), "%.2e joint-frames/s, 26 channels", total_joint_frames / best_features);
+  std::snprintf(note, sizeof(note), "ground + ToCanonical; rigs built once in %.2f s (%zu profiles)",
+                rig_seconds, profiles.size());
+  Row("canonical form", total_frames / best_canonical, "frames/s", note);
+  std::snprintf(note, sizeof(note), "%.2e joint-frames/s, 26 channels, canonical motion",
+                total_joint_frames / best_features);
   Row("feature extraction (FeatureExtractor)", total_frames / best_features, "frames/s", note);
   if (sink == 12345.678) std::printf("\n");  // keeps the work observable
   return 0;

@@ -84,7 +84,8 @@ const char* ParseDouble(const char* begin, const char* end, double* value) {
       if (e < end && (*e == '-' || *e == '+')) e_negative = *e++ == '-';
       int e_value = 0;
       const char* e_start = e;
-      while (e < end && *e >= '0' && *e <= '9' && e_value < 10000) e_value = e_value * 10 + (*e++ - '0');
+      while (e < end && *e >= '0' && *e <= '9' && e_value < 10000)
+        e_value = e_value * 10 + (*e++ - '0');
       if (e == e_start || (e < end && *e >= '0' && *e <= '9')) {
         simple = false;
       } else {
@@ -160,8 +161,8 @@ class BvhParser {
     if (pos_ < text_.size() && (text_[pos_] == '{' || text_[pos_] == '}')) {
       ++pos_;
     } else {
-      while (pos_ < text_.size() && !IsSpace(text_[pos_]) && text_[pos_] != '\n' && text_[pos_] != '{' &&
-             text_[pos_] != '}') {
+      while (pos_ < text_.size() && !IsSpace(text_[pos_]) && text_[pos_] != '\n' &&
+             text_[pos_] != '{' && text_[pos_] != '}') {
         ++pos_;
       }
     }
@@ -178,7 +179,8 @@ class BvhParser {
   }
   Status ReadNumber(const char* what, double* value) {
     const std::string_view token = NextToken();
-    if (token.empty()) return Error(token_line_, std::string("file ends where ") + what + " was expected");
+    if (token.empty())
+      return Error(token_line_, std::string("file ends where ") + what + " was expected");
     const char* end = ParseDouble(token.data(), token.data() + token.size(), value);
     if (end != token.data() + token.size()) {
       return Error(token_line_, std::string("expected ") + what + ", found " + Quote(token));
@@ -227,7 +229,8 @@ Status BvhParser::ParseHierarchy() {
 
   auto open_block = [&](int line) -> Status {
     if (static_cast<int>(stack.size()) >= options_.max_depth) {
-      return Error(line, "hierarchy nested deeper than max_depth " + std::to_string(options_.max_depth));
+      return Error(line,
+                   "hierarchy nested deeper than max_depth " + std::to_string(options_.max_depth));
     }
     stack.push_back(Open{pending, line, false, false});
     if (pending == -1) {
@@ -253,9 +256,11 @@ Status BvhParser::ParseHierarchy() {
     const int line = token_line_;
     if (pending != -2) {
       if (token != "{") {
-        return Error(line, "expected '{' after " +
-                               (pending == -1 ? std::string("End Site") : "joint " + Quote(sk.names[pending])) +
-                               ", found " + (token.empty() ? std::string("end of file") : Quote(token)));
+        return Error(
+            line,
+            "expected '{' after " +
+                (pending == -1 ? std::string("End Site") : "joint " + Quote(sk.names[pending])) +
+                ", found " + (token.empty() ? std::string("end of file") : Quote(token)));
       }
       Status s = open_block(line);
       if (!s.ok()) return s;
@@ -292,7 +297,8 @@ Status BvhParser::ParseHierarchy() {
         return Error(line, "ROOT inside a joint; only one root hierarchy is supported");
       }
       std::string_view joint_name = RestOfLine();
-      if (joint_name.size() >= 2 && joint_name.back() == '{' && IsSpace(joint_name[joint_name.size() - 2])) {
+      if (joint_name.size() >= 2 && joint_name.back() == '{' &&
+          IsSpace(joint_name[joint_name.size() - 2])) {
         joint_name.remove_suffix(1);
         while (!joint_name.empty() && IsSpace(joint_name.back())) joint_name.remove_suffix(1);
         brace_on_name_line = true;
@@ -302,7 +308,8 @@ Status BvhParser::ParseHierarchy() {
         return Error(line, "expected a joint name after " + std::string(token));
       }
       if (sk.num_joints() >= options_.max_joints) {
-        return Error(line, "more than max_joints " + std::to_string(options_.max_joints) + " joints");
+        return Error(line,
+                     "more than max_joints " + std::to_string(options_.max_joints) + " joints");
       }
       std::string name_str(joint_name);
       auto [it, inserted] = line_of_name.emplace(name_str, line);
@@ -327,7 +334,8 @@ Status BvhParser::ParseHierarchy() {
         brace_on_name_line = true;
         pending_line = line;
       }
-      if (site != "Site") return Error(line, "expected 'End Site', found 'End " + std::string(rest) + "'");
+      if (site != "Site")
+        return Error(line, "expected 'End Site', found 'End " + std::string(rest) + "'");
       if (stack.back().joint < 0) return Error(line, "End Site inside an End Site");
       pending = -1;
       continue;
@@ -335,8 +343,10 @@ Status BvhParser::ParseHierarchy() {
     Open& top = stack.back();
     if (token == "}") {
       if (!top.has_offset) {
-        return Error(line, (top.joint < 0 ? std::string("End Site") : "joint " + Quote(sk.names[top.joint])) +
-                               " has no OFFSET (block opened at line " + std::to_string(top.line) + ")");
+        return Error(
+            line,
+            (top.joint < 0 ? std::string("End Site") : "joint " + Quote(sk.names[top.joint])) +
+                " has no OFFSET (block opened at line " + std::to_string(top.line) + ")");
       }
       stack.pop_back();
       end_site_of_block.pop_back();
@@ -359,14 +369,18 @@ Status BvhParser::ParseHierarchy() {
     }
     if (token == "CHANNELS") {
       if (top.joint < 0) return Error(line, "End Site cannot have CHANNELS");
-      if (top.has_channels) return Error(line, "second CHANNELS in joint " + Quote(sk.names[top.joint]));
+      if (top.has_channels)
+        return Error(line, "second CHANNELS in joint " + Quote(sk.names[top.joint]));
       top.has_channels = true;
       const std::string_view count_token = NextToken();
       int count = -1;
-      auto [ptr, ec] = std::from_chars(count_token.data(), count_token.data() + count_token.size(), count);
-      if (ec != std::errc() || ptr != count_token.data() + count_token.size() || count < 0 || count > 6) {
-        return Error(token_line_, "expected a channel count 0..6 after CHANNELS, found " +
-                                      (count_token.empty() ? std::string("end of file") : Quote(count_token)));
+      auto [ptr, ec] =
+          std::from_chars(count_token.data(), count_token.data() + count_token.size(), count);
+      if (ec != std::errc() || ptr != count_token.data() + count_token.size() || count < 0 ||
+          count > 6) {
+        return Error(token_line_,
+                     "expected a channel count 0..6 after CHANNELS, found " +
+                         (count_token.empty() ? std::string("end of file") : Quote(count_token)));
       }
       std::vector<Channel>& channels = sk.channels[top.joint];
       for (int i = 0; i < count; ++i) {
@@ -378,8 +392,8 @@ Status BvhParser::ParseHierarchy() {
           if (c == kNames[k]) found = k;
         }
         if (found < 0) {
-          return Error(token_line_, "CHANNELS declares " + std::to_string(count) + " channels but channel " +
-                                        std::to_string(i + 1) + " is " +
+          return Error(token_line_, "CHANNELS declares " + std::to_string(count) +
+                                        " channels but channel " + std::to_string(i + 1) + " is " +
                                         (c.empty() ? std::string("end of file") : Quote(c)) +
                                         ", expected one of Xposition..Zrotation");
         }
@@ -418,16 +432,19 @@ Status BvhParser::ParseMotion() {
   }
   long long declared = -1;
   {
-    auto [ptr, ec] = std::from_chars(count_text.data(), count_text.data() + count_text.size(), declared);
+    auto [ptr, ec] =
+        std::from_chars(count_text.data(), count_text.data() + count_text.size(), declared);
     if (ec != std::errc() || ptr != count_text.data() + count_text.size() || declared < 0) {
-      return Error(token_line_, "expected a frame count after 'Frames:', found " +
-                                    (count_text.empty() ? std::string("end of file") : Quote(count_text)));
+      return Error(token_line_,
+                   "expected a frame count after 'Frames:', found " +
+                       (count_text.empty() ? std::string("end of file") : Quote(count_text)));
     }
   }
   token = NextToken();
   line = token_line_;
   if (token != "Frame") {
-    return Error(line, "expected 'Frame Time:', found " + (token.empty() ? std::string("end of file") : Quote(token)));
+    return Error(line, "expected 'Frame Time:', found " +
+                           (token.empty() ? std::string("end of file") : Quote(token)));
   }
   token = NextToken();
   std::string_view time_text;
@@ -445,11 +462,13 @@ Status BvhParser::ParseMotion() {
   double frame_time = 0.0;
   const char* end = ParseDouble(time_text.data(), time_text.data() + time_text.size(), &frame_time);
   if (time_text.empty() || end != time_text.data() + time_text.size()) {
-    return Error(token_line_, "expected a number after 'Frame Time:', found " +
-                                  (time_text.empty() ? std::string("end of file") : Quote(time_text)));
+    return Error(token_line_,
+                 "expected a number after 'Frame Time:', found " +
+                     (time_text.empty() ? std::string("end of file") : Quote(time_text)));
   }
   if (!std::isfinite(frame_time) || frame_time <= 0.0) {
-    return Error(token_line_, "Frame Time must be a positive number of seconds, found " + Quote(time_text));
+    return Error(token_line_,
+                 "Frame Time must be a positive number of seconds, found " + Quote(time_text));
   }
   // Move to the start of the next line: frame lines follow.
   while (pos_ < text_.size() && text_[pos_] != '\n') {
@@ -482,8 +501,9 @@ Status BvhParser::ParseMotion() {
   // Each number takes at least two bytes ("0 "), which bounds the frames the rest can hold.
   const size_t remaining = text_.size() - pos_;
   const size_t max_possible = remaining / (2 * num_channels) + 1;
-  const size_t reserve = std::min<size_t>(std::min<size_t>(static_cast<size_t>(declared), max_possible),
-                                          static_cast<size_t>(options_.max_frames));
+  const size_t reserve =
+      std::min<size_t>(std::min<size_t>(static_cast<size_t>(declared), max_possible),
+                       static_cast<size_t>(options_.max_frames));
   m.rotations.reserve(reserve * num_joints);
   m.translations.reserve(reserve * num_joints);
 
@@ -507,11 +527,13 @@ Status BvhParser::ParseMotion() {
       if (q == nullptr || (q < line_end && !IsSpace(*q))) {
         const char* tok_end = p;
         while (tok_end < line_end && !IsSpace(*tok_end)) ++tok_end;
-        return Error(line_, "frame " + std::to_string(frames) + " value " + std::to_string(count + 1) +
+        return Error(line_, "frame " + std::to_string(frames) + " value " +
+                                std::to_string(count + 1) +
                                 " is not a number: " + Quote(std::string_view(p, tok_end - p)));
       }
       if (!std::isfinite(v)) {
-        return Error(line_, "frame " + std::to_string(frames) + " value " + std::to_string(count + 1) +
+        return Error(line_, "frame " + std::to_string(frames) + " value " +
+                                std::to_string(count + 1) +
                                 " is not finite: " + Quote(std::string_view(p, q - p)));
       }
       if (count < num_channels) values[count] = v;
@@ -525,7 +547,8 @@ Status BvhParser::ParseMotion() {
                               " numbers, expected " + std::to_string(num_channels));
     }
     if (frames >= options_.max_frames) {
-      return Error(line_, "more than max_frames " + std::to_string(options_.max_frames) + " frames");
+      return Error(line_,
+                   "more than max_frames " + std::to_string(options_.max_frames) + " frames");
     }
     // Convert: translations start at the OFFSET, rotations compose in channel order.
     const size_t base = m.translations.size();
@@ -551,8 +574,9 @@ Status BvhParser::ParseMotion() {
   }
   m.num_frames = static_cast<int>(frames);
   if (frames != declared) {
-    Warn(frames_line, "declares " + std::to_string(declared) + " frames but holds " + std::to_string(frames) +
-                            " frame lines; read all " + std::to_string(frames));
+    Warn(frames_line, "declares " + std::to_string(declared) + " frames but holds " +
+                          std::to_string(frames) + " frame lines; read all " +
+                          std::to_string(frames));
   }
   return Status::Ok();
 }
@@ -606,8 +630,8 @@ struct JointLayout {
   std::string name;
   Eigen::Vector3d offset;
   std::vector<Channel> channels;
-  EulerOrder order;   // full order used to decompose the rotation
-  int num_rotation;   // rotation channels written (the first num_rotation angles of `order`)
+  EulerOrder order;  // full order used to decompose the rotation
+  int num_rotation;  // rotation channels written (the first num_rotation angles of `order`)
 };
 
 void AppendNumber(std::string* out, double v, int precision) {
@@ -617,7 +641,8 @@ void AppendNumber(std::string* out, double v, int precision) {
   out->append(buf, ptr);
 }
 
-std::vector<JointLayout> PlanLayout(const Skeleton& sk, const Motion& motion, const BvhWriteOptions& options) {
+std::vector<JointLayout> PlanLayout(const Skeleton& sk, const Motion& motion,
+                                    const BvhWriteOptions& options) {
   const int num_joints = sk.num_joints();
   std::optional<EulerOrder> forced;
   if (!options.euler_order.empty()) {
@@ -693,7 +718,8 @@ std::vector<JointLayout> PlanLayout(const Skeleton& sk, const Motion& motion, co
 
 }  // namespace
 
-Result<BvhFile> ReadBvhString(const std::string& text, const std::string& name, const BvhReadOptions& options) {
+Result<BvhFile> ReadBvhString(const std::string& text, const std::string& name,
+                              const BvhReadOptions& options) {
   BvhParser parser(text, name, options);
   return parser.Parse();
 }
@@ -704,8 +730,12 @@ Result<BvhFile> ReadBvhFile(const std::string& path, const BvhReadOptions& optio
     return Status::Error(path + ": cannot open: " + std::strerror(errno));
   }
   if (S_ISDIR(st.st_mode)) return Status::Error(path + ": is a directory, expected a BVH file");
+  // Devices and pipes could block or never end; a BVH file is a regular file.
+  if (!S_ISREG(st.st_mode))
+    return Status::Error(path + ": not a regular file, expected a BVH file");
   if (options.max_file_bytes > 0 && st.st_size > options.max_file_bytes) {
-    return Status::Error(path + ": file is " + std::to_string(st.st_size) + " bytes, more than max_file_bytes " +
+    return Status::Error(path + ": file is " + std::to_string(st.st_size) +
+                         " bytes, more than max_file_bytes " +
                          std::to_string(options.max_file_bytes));
   }
   std::FILE* f = std::fopen(path.c_str(), "rb");
@@ -720,7 +750,8 @@ Result<BvhFile> ReadBvhFile(const std::string& path, const BvhReadOptions& optio
   return ReadBvhString(text, path, options);
 }
 
-std::string WriteBvhString(const Skeleton& skeleton, const Motion& motion, const BvhWriteOptions& options) {
+std::string WriteBvhString(const Skeleton& skeleton, const Motion& motion,
+                           const BvhWriteOptions& options) {
   Status valid = skeleton.Validate();
   if (!valid.ok()) throw std::invalid_argument("WriteBvhString: " + valid.message());
   if (motion.num_frames > 0 &&
@@ -742,7 +773,8 @@ std::string WriteBvhString(const Skeleton& skeleton, const Motion& motion, const
   out += "HIERARCHY\n";
   // End Sites of each joint, written after its child joints.
   std::vector<std::vector<int>> sites(num_joints);
-  for (size_t e = 0; e < skeleton.end_sites.size(); ++e) sites[skeleton.end_sites[e].parent].push_back(static_cast<int>(e));
+  for (size_t e = 0; e < skeleton.end_sites.size(); ++e)
+    sites[skeleton.end_sites[e].parent].push_back(static_cast<int>(e));
   // Indentation is capped so a pathologically deep rig does not make the text quadratic.
   auto indent = [&](size_t depth) { out.append(std::min<size_t>(depth, 64), '\t'); };
   auto write_offset = [&](const Eigen::Vector3d& o) {
@@ -830,7 +862,8 @@ Status WriteBvhFile(const std::string& path, const Skeleton& skeleton, const Mot
   std::string tmp = path + ".tmp.XXXXXX";
   const int fd = ::mkstemp(tmp.data());
   if (fd < 0) {
-    return Status::Error(path + ": cannot create a temporary file next to it: " + std::strerror(errno));
+    return Status::Error(path +
+                         ": cannot create a temporary file next to it: " + std::strerror(errno));
   }
   size_t written = 0;
   while (written < text.size()) {

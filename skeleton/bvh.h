@@ -30,6 +30,12 @@ struct BvhFile {
   std::vector<std::string> warnings;
 };
 
+// Reading follows Blender where tools disagree: position channels replace the OFFSET
+// components they name; every frame line present is read whatever `Frames:` says (a
+// mismatch is a warning). Errors name the file, the line and what was expected: truncation,
+// unbalanced braces, a bad channel list, a frame with the wrong count of numbers, NaN/inf or
+// a non-number, Frame Time <= 0, duplicate joint names, a second ROOT, binary data, and
+// exceeding max_joints / max_depth / max_frames / max_file_bytes.
 Result<BvhFile> ReadBvhFile(const std::string& path, const BvhReadOptions& options = {});
 // `name` is used in error messages in place of a path.
 Result<BvhFile> ReadBvhString(const std::string& text, const std::string& name,

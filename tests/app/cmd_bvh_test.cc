@@ -1,6 +1,7 @@
 // Runs the real `anyrig` binary: exit codes, messages naming file and line, help, and that a
 // failed conversion leaves no file behind.
 #include <dirent.h>
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -10,8 +11,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "skeleton/bvh.h"
 #include "skeleton/kinematics.h"
@@ -86,21 +85,24 @@ class CmdBvhTest : public ::testing::Test {
 };
 
 const char* kSmall =
-    "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+    "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation "
+    "Xrotation Yrotation\n"
     " JOINT Left Leg\n {\n  OFFSET 1 -5 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
     "  End Site\n  {\n   OFFSET 0 -5 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.05\n"
     "0 10 0 0 0 0 0 0 0\n1 10 0 10 20 30 40 50 60\n";
 
 TEST_F(CmdBvhTest, HelpOnBvhAndEverySubcommand) {
-  for (const std::vector<std::string>& args :
-       {std::vector<std::string>{"bvh", "--help"}, {"bvh", "info", "--help"}, {"bvh", "convert", "--help"},
-        {"bvh", "describe", "-h"}}) {
+  for (const std::vector<std::string>& args : {std::vector<std::string>{"bvh", "--help"},
+                                               {"bvh", "info", "--help"},
+                                               {"bvh", "convert", "--help"},
+                                               {"bvh", "describe", "-h"}}) {
     const RunResult r = Run(args);
     EXPECT_EQ(r.exit_code, 0) << args[1];
     EXPECT_NE(r.out.find("usage: anyrig bvh"), std::string::npos) << r.out;
   }
   // Live defaults are printed.
-  EXPECT_NE(Run({"bvh", "convert", "--help"}).out.find("(default: " + std::to_string(BvhWriteOptions{}.precision) + ")"),
+  EXPECT_NE(Run({"bvh", "convert", "--help"})
+                .out.find("(default: " + std::to_string(BvhWriteOptions{}.precision) + ")"),
             std::string::npos);
 }
 
@@ -112,24 +114,31 @@ TEST_F(CmdBvhTest, UsageErrorsExitTwo) {
   EXPECT_NE(unknown.err.find("unknown option '--bogus'"), std::string::npos) << unknown.err;
   EXPECT_EQ(Run({"bvh", "info"}).exit_code, 2);
   EXPECT_EQ(Run({"bvh", "convert", Rig("fox_walk.bvh")}).exit_code, 2);  // no -o
-  const RunResult order = Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", dir_ + "/x.bvh", "--order", "ZZX"});
+  const RunResult order =
+      Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", dir_ + "/x.bvh", "--order", "ZZX"});
   EXPECT_EQ(order.exit_code, 2);
   EXPECT_NE(order.err.find("repeats an axis"), std::string::npos) << order.err;
-  EXPECT_EQ(Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", dir_ + "/x.bvh", "--fps", "-3"}).exit_code, 2);
+  EXPECT_EQ(
+      Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", dir_ + "/x.bvh", "--fps", "-3"}).exit_code,
+      2);
   EXPECT_EQ(Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o"}).exit_code, 2);
   EXPECT_TRUE(Files().empty());
 }
 
 TEST_F(CmdBvhTest, InfoOnEveryExampleRig) {
-  for (const char* rig : {"fox_walk.bvh", "human_accad_walk.bvh", "human_bandai_walk.bvh", "human_cmu_walk.bvh",
-                          "snake_walk.bvh", "spider_walk.bvh", "trex_walk.bvh"}) {
+  for (const char* rig :
+       {"fox_walk.bvh", "human_accad_walk.bvh", "human_bandai_walk.bvh", "human_cmu_walk.bvh",
+        "snake_walk.bvh", "spider_walk.bvh", "trex_walk.bvh"}) {
     const RunResult r = Run({"bvh", "info", Rig(rig)});
     ASSERT_EQ(r.exit_code, 0) << rig << ": " << r.err;
     Result<BvhFile> f = ReadBvhFile(Rig(rig));
     ASSERT_TRUE(f.ok());
-    EXPECT_NE(r.out.find("joints:        " + std::to_string(f->skeleton.num_joints()) + " "), std::string::npos)
+    EXPECT_NE(r.out.find("joints:        " + std::to_string(f->skeleton.num_joints()) + " "),
+              std::string::npos)
         << r.out;
-    EXPECT_NE(r.out.find("frames:        " + std::to_string(f->motion.num_frames)), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("frames:        " + std::to_string(f->motion.num_frames)),
+              std::string::npos)
+        << r.out;
     EXPECT_NE(r.out.find("height:"), std::string::npos);
     EXPECT_NE(r.out.find("up axis:"), std::string::npos);
     EXPECT_NE(r.out.find("motion root:"), std::string::npos);
@@ -140,7 +149,9 @@ TEST_F(CmdBvhTest, InfoJointsListsEveryJoint) {
   const std::string path = Write("small.bvh", kSmall);
   const RunResult r = Run({"bvh", "info", path, "--joints"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("Left Leg  parent Hips  channels Zrotation Xrotation Yrotation"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Left Leg  parent Hips  channels Zrotation Xrotation Yrotation"),
+            std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("fps:           20"), std::string::npos) << r.out;
 }
 
@@ -151,7 +162,8 @@ TEST_F(CmdBvhTest, BadFilesNameFileAndLineAndExitOne) {
   for (const char* sub : {"info", "describe"}) {
     const RunResult r = Run({"bvh", sub, path});
     EXPECT_EQ(r.exit_code, 1) << sub;
-    EXPECT_NE(r.err.find(path + ":20: frame 1 has 8 numbers, expected 9"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(path + ":20: frame 1 has 8 numbers, expected 9"), std::string::npos)
+        << r.err;
   }
   const RunResult missing = Run({"bvh", "info", dir_ + "/none.bvh"});
   EXPECT_EQ(missing.exit_code, 1);
@@ -168,9 +180,11 @@ TEST_F(CmdBvhTest, FailedConvertLeavesNoOutput) {
   const std::string in = Write("bad.bvh", bad);
   const RunResult r = Run({"bvh", "convert", in, "-o", dir_ + "/out.bvh"});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find(in + ":18: Frame Time must be a positive number"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(in + ":18: Frame Time must be a positive number"), std::string::npos)
+      << r.err;
   // Unwritable destination: the message names it, nothing is left behind.
-  const RunResult w = Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", dir_ + "/no/such/dir/out.bvh"});
+  const RunResult w =
+      Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", dir_ + "/no/such/dir/out.bvh"});
   EXPECT_EQ(w.exit_code, 1);
   EXPECT_NE(w.err.find(dir_ + "/no/such/dir/out.bvh"), std::string::npos) << w.err;
   EXPECT_EQ(Files(), std::vector<std::string>{"bad.bvh"});
@@ -184,10 +198,12 @@ TEST_F(CmdBvhTest, ConvertKeepsLayoutAndPositions) {
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(a->skeleton.names, b->skeleton.names);
   EXPECT_EQ(a->skeleton.channels, b->skeleton.channels);
-  const WorldMotion wa = ForwardKinematics(a->skeleton, a->motion), wb = ForwardKinematics(b->skeleton, b->motion);
+  const WorldMotion wa = ForwardKinematics(a->skeleton, a->motion),
+                    wb = ForwardKinematics(b->skeleton, b->motion);
   ASSERT_EQ(wa.positions.size(), wb.positions.size());
   double worst = 0;
-  for (size_t i = 0; i < wa.positions.size(); ++i) worst = std::max(worst, (wa.positions[i] - wb.positions[i]).norm());
+  for (size_t i = 0; i < wa.positions.size(); ++i)
+    worst = std::max(worst, (wa.positions[i] - wb.positions[i]).norm());
   EXPECT_LT(worst, 1e-4);
 }
 
@@ -201,8 +217,10 @@ TEST_F(CmdBvhTest, ConvertWithOrderAndPortable) {
   EXPECT_EQ(b->skeleton.channels[1],
             (std::vector<Channel>{Channel::kZrotation, Channel::kYrotation, Channel::kXrotation}));
   Result<BvhFile> a = ReadBvhFile(in);
-  const WorldMotion wa = ForwardKinematics(a->skeleton, a->motion), wb = ForwardKinematics(b->skeleton, b->motion);
-  for (size_t i = 0; i < wa.end_sites.size(); ++i) EXPECT_LT((wa.end_sites[i] - wb.end_sites[i]).norm(), 1e-5);
+  const WorldMotion wa = ForwardKinematics(a->skeleton, a->motion),
+                    wb = ForwardKinematics(b->skeleton, b->motion);
+  for (size_t i = 0; i < wa.end_sites.size(); ++i)
+    EXPECT_LT((wa.end_sites[i] - wb.end_sites[i]).norm(), 1e-5);
 }
 
 // Largest world position difference between two files' motions, relative to the rig size.
@@ -210,7 +228,8 @@ double FileWorldError(const std::string& a_path, const std::string& b_path) {
   Result<BvhFile> a = ReadBvhFile(a_path), b = ReadBvhFile(b_path);
   EXPECT_TRUE(a.ok() && b.ok());
   if (!a.ok() || !b.ok()) return 1e300;
-  const WorldMotion wa = ForwardKinematics(a->skeleton, a->motion), wb = ForwardKinematics(b->skeleton, b->motion);
+  const WorldMotion wa = ForwardKinematics(a->skeleton, a->motion),
+                    wb = ForwardKinematics(b->skeleton, b->motion);
   EXPECT_EQ(wa.positions.size(), wb.positions.size());
   if (wa.positions.size() != wb.positions.size()) return 1e300;
   Eigen::AlignedBox3d box;
@@ -298,7 +317,8 @@ TEST_F(CmdBvhTest, WarningsGoToStderr) {
   const std::string in = Write("quirk.bvh", quirk);
   const RunResult r = Run({"bvh", "info", in});
   EXPECT_EQ(r.exit_code, 0);
-  EXPECT_NE(r.err.find("warning: " + in + ":17: declares 1 frames but holds 2"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("warning: " + in + ":17: declares 1 frames but holds 2"), std::string::npos)
+      << r.err;
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "skeleton/bvh.h"
 
 #include <dirent.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -14,8 +15,6 @@
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
 #include "skeleton/kinematics.h"
 #include "skeleton/rotation.h"
 
@@ -23,10 +22,11 @@ namespace anyrig {
 namespace {
 
 // EXPECT_CONTAINS(text, part): the message shows the whole text when `part` is missing.
-::testing::AssertionResult ContainsText(const char* text_expr, const char* part_expr, const std::string& text,
-                                        const std::string& part) {
+::testing::AssertionResult ContainsText(const char* text_expr, const char* part_expr,
+                                        const std::string& text, const std::string& part) {
   if (text.find(part) != std::string::npos) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << text_expr << " is \"" << text << "\"\n  which lacks " << part_expr;
+  return ::testing::AssertionFailure()
+         << text_expr << " is \"" << text << "\"\n  which lacks " << part_expr;
 }
 #define EXPECT_CONTAINS(text, part) EXPECT_PRED_FORMAT2(ContainsText, text, part)
 
@@ -81,7 +81,8 @@ std::string ReadError(const std::string& text, const BvhReadOptions& options = {
 // One joint with the given channel header and one frame line.
 std::string OneJoint(const std::string& channels, const std::string& frame) {
   return "HIERARCHY\nROOT A\n{\n OFFSET 1 2 3\n CHANNELS " + channels +
-         "\n End Site\n {\n  OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.5\n" + frame + "\n";
+         "\n End Site\n {\n  OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.5\n" + frame +
+         "\n";
 }
 
 // Size of a rig: diagonal of the box around joints and End Sites over all frames.
@@ -146,9 +147,12 @@ TEST(BvhReadTest, CrlfTabsAndScientificNotationReadLikeLf) {
   std::string text = kChain;
   std::string crlf;
   for (char c : text) {
-    if (c == '\n') crlf += "\r\n";
-    else if (c == ' ') crlf += '\t';
-    else crlf += c;
+    if (c == '\n')
+      crlf += "\r\n";
+    else if (c == ' ')
+      crlf += '\t';
+    else
+      crlf += c;
   }
   crlf = Replace(crlf, "0.04", "4e-2");
   crlf = Replace(crlf, "1\t2\t3\t90", "1.0E0\t+2\t0.3e+1\t9e1");
@@ -160,10 +164,24 @@ TEST(BvhReadTest, CrlfTabsAndScientificNotationReadLikeLf) {
 
 TEST(BvhReadTest, NumbersParseExactlyLikeStrtod) {
   // Short decimals take the fast path, the rest from_chars; both must round like strtod.
-  const std::vector<std::string> numbers = {"0.1", "-0.406207", "1.87007e-05", "93.9241", "1.", ".5", "-0",
-                                            "+7", "123456789012345678", "0.30000000000000004",
-                                            "1e-300", "2.2250738585072014e-308", "4.9e-324", "1e22", "1e23",
-                                            "-1.7976931348623157e308", "3.14159265358979323846264", "0.000001"};
+  const std::vector<std::string> numbers = {"0.1",
+                                            "-0.406207",
+                                            "1.87007e-05",
+                                            "93.9241",
+                                            "1.",
+                                            ".5",
+                                            "-0",
+                                            "+7",
+                                            "123456789012345678",
+                                            "0.30000000000000004",
+                                            "1e-300",
+                                            "2.2250738585072014e-308",
+                                            "4.9e-324",
+                                            "1e22",
+                                            "1e23",
+                                            "-1.7976931348623157e308",
+                                            "3.14159265358979323846264",
+                                            "0.000001"};
   for (size_t i = 0; i + 3 <= numbers.size(); i += 3) {
     const std::string frame = numbers[i] + " " + numbers[i + 1] + "\t" + numbers[i + 2];
     const BvhFile f = MustRead(OneJoint("3 Xposition Yposition Zposition", frame));
@@ -190,9 +208,10 @@ TEST(BvhReadTest, UnicodeByteOrderMarkIsSkipped) {
 
 TEST(BvhReadTest, PositionChannelsReplaceTheOffset) {
   // Bandai style: every joint has position channels whose values replace the OFFSET.
-  std::string text = Replace(kChain, "CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT Head",
-                             "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
-                             "    JOINT Head");
+  std::string text =
+      Replace(kChain, "CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT Head",
+              "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+              "    JOINT Head");
   text = Replace(text, "1 2 3 0 0 0 0 0 0 0 0 0", "1 2 3 0 0 0 0 7 0 0 0 0 0 0 0");
   text = Replace(text, "1 2 3 90 0 0 0 0 0 0 0 0", "1 2 3 0 0 0 4 0 0 0 0 0 0 0 0");
   const BvhFile f = MustRead(text);
@@ -209,8 +228,9 @@ TEST(BvhReadTest, PartialPositionChannelsKeepOtherOffsetComponents) {
 }
 
 TEST(BvhReadTest, JointWithoutChannelsIsRigid) {
-  const std::string text = Replace(kChain, "CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT Head",
-                                   "CHANNELS 0\n    JOINT Head");
+  const std::string text =
+      Replace(kChain, "CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT Head",
+              "CHANNELS 0\n    JOINT Head");
   const std::string frames = Replace(Replace(text, "1 2 3 0 0 0 0 0 0 0 0 0", "1 2 3 0 0 0 0 0 0"),
                                      "1 2 3 90 0 0 0 0 0 0 0 0", "1 2 3 90 0 0 0 0 0");
   const BvhFile f = MustRead(frames);
@@ -225,10 +245,13 @@ TEST(BvhReadTest, EulerOrderIsTheListedChannelOrder) {
   // Hand computation: Rz(90) Rx(90) maps +Y to +Z; Rx(90) Rz(90) maps +Y to -X.
   const BvhFile zx = MustRead(OneJoint("2 Zrotation Xrotation", "90 90"));
   const BvhFile xz = MustRead(OneJoint("2 Xrotation Zrotation", "90 90"));
-  EXPECT_TRUE((zx.motion.rotation(0, 0) * Eigen::Vector3d::UnitY()).isApprox(Eigen::Vector3d::UnitZ(), 1e-12));
-  EXPECT_TRUE((xz.motion.rotation(0, 0) * Eigen::Vector3d::UnitY()).isApprox(-Eigen::Vector3d::UnitX(), 1e-12));
-  EXPECT_TRUE(
-      ForwardKinematics(zx.skeleton, zx.motion).end_site(0, 0).isApprox(Eigen::Vector3d(1, 2, 4), 1e-12));
+  EXPECT_TRUE((zx.motion.rotation(0, 0) * Eigen::Vector3d::UnitY())
+                  .isApprox(Eigen::Vector3d::UnitZ(), 1e-12));
+  EXPECT_TRUE((xz.motion.rotation(0, 0) * Eigen::Vector3d::UnitY())
+                  .isApprox(-Eigen::Vector3d::UnitX(), 1e-12));
+  EXPECT_TRUE(ForwardKinematics(zx.skeleton, zx.motion)
+                  .end_site(0, 0)
+                  .isApprox(Eigen::Vector3d(1, 2, 4), 1e-12));
 }
 
 TEST(BvhReadTest, EveryEulerOrderMatchesAxisProduct) {
@@ -239,10 +262,11 @@ TEST(BvhReadTest, EveryEulerOrderMatchesAxisProduct) {
     const BvhFile f = MustRead(OneJoint(header, "30 -50 110"));
     const int i0 = order[0] - 'X', i1 = order[1] - 'X', i2 = order[2] - 'X';
     // R = R_a0 * R_a1 * R_a2, each a right-handed rotation about the parent axis.
-    const Eigen::Matrix3d expected = (Eigen::AngleAxisd(a0 * M_PI / 180, Eigen::Vector3d::Unit(i0)) *
-                                      Eigen::AngleAxisd(a1 * M_PI / 180, Eigen::Vector3d::Unit(i1)) *
-                                      Eigen::AngleAxisd(a2 * M_PI / 180, Eigen::Vector3d::Unit(i2)))
-                                         .toRotationMatrix();
+    const Eigen::Matrix3d expected =
+        (Eigen::AngleAxisd(a0 * M_PI / 180, Eigen::Vector3d::Unit(i0)) *
+         Eigen::AngleAxisd(a1 * M_PI / 180, Eigen::Vector3d::Unit(i1)) *
+         Eigen::AngleAxisd(a2 * M_PI / 180, Eigen::Vector3d::Unit(i2)))
+            .toRotationMatrix();
     EXPECT_TRUE(f.motion.rotation(0, 0).toRotationMatrix().isApprox(expected, 1e-12)) << order;
   }
 }
@@ -259,7 +283,8 @@ TEST(BvhReadTest, ZeroFramesIsARigWithoutMotion) {
 TEST(BvhReadTest, HierarchyOnlyIgnoresMotion) {
   BvhReadOptions options;
   options.read_motion = false;
-  const BvhFile f = MustRead(std::string(kChain).substr(0, std::string(kChain).find("MOTION")), options);
+  const BvhFile f =
+      MustRead(std::string(kChain).substr(0, std::string(kChain).find("MOTION")), options);
   EXPECT_EQ(f.skeleton.num_joints(), 3);
   EXPECT_EQ(f.motion.num_frames, 0);
 }
@@ -268,7 +293,9 @@ TEST(BvhReadTest, HundredThousandNestedJointsWithinLimitsParseIteratively) {
   const int depth = 100000;
   std::string text = "HIERARCHY\n";
   text.reserve(depth * 40);
-  for (int j = 0; j < depth; ++j) text += (j == 0 ? "ROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 0\n" : "JOINT j" + std::to_string(j) + "\n{\nOFFSET 0 1 0\n");
+  for (int j = 0; j < depth; ++j)
+    text += (j == 0 ? "ROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 0\n"
+                    : "JOINT j" + std::to_string(j) + "\n{\nOFFSET 0 1 0\n");
   text += std::string(depth, '}');
   text += "\nMOTION\nFrames: 0\nFrame Time: 1\n";
   BvhReadOptions options;
@@ -309,7 +336,8 @@ TEST(BvhQuirkTest, BillionDeclaredFramesWithOnePresentAllocatesForOne) {
 }
 
 TEST(BvhQuirkTest, BlankLinesBetweenFramesAreSkipped) {
-  const BvhFile f = MustRead(Replace(kChain, "0 0 0 0 0 0 0 0 0\n1 2 3 90", "0 0 0 0 0 0 0 0 0\n\n  \t\n1 2 3 90"));
+  const BvhFile f = MustRead(
+      Replace(kChain, "0 0 0 0 0 0 0 0 0\n1 2 3 90", "0 0 0 0 0 0 0 0 0\n\n  \t\n1 2 3 90"));
   EXPECT_EQ(f.motion.num_frames, 2);
   EXPECT_TRUE(f.warnings.empty());
 }
@@ -317,10 +345,15 @@ TEST(BvhQuirkTest, BlankLinesBetweenFramesAreSkipped) {
 // ----------------------------------------------------------------------------------------------
 // Bad input: an error naming file, line and what was expected
 
-TEST(BvhErrorTest, EmptyFile) { EXPECT_CONTAINS(ReadError(""), "bad.bvh:1: empty file, expected HIERARCHY"); }
+TEST(BvhErrorTest, EmptyFile) {
+  EXPECT_CONTAINS(ReadError(""), "bad.bvh:1: empty file, expected HIERARCHY");
+}
 
 TEST(BvhErrorTest, BinaryFile) {
-  const std::string binary("\x7f" "ELF\x02\x01\x01\x00\x00\x00\n\xff\xfe", 14);
+  const std::string binary(
+      "\x7f"
+      "ELF\x02\x01\x01\x00\x00\x00\n\xff\xfe",
+      14);
   EXPECT_CONTAINS(ReadError(binary), "bad.bvh:1: binary data");
 }
 
@@ -350,67 +383,87 @@ TEST(BvhErrorTest, TruncatedAfterFramesLine) {
 }
 
 TEST(BvhErrorTest, MissingClosingBrace) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "    }\n  }\n}\n", "    }\n  }\n")), "bad.bvh:20: expected OFFSET, CHANNELS, JOINT, End Site or '}', found 'MOTION'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "    }\n  }\n}\n", "    }\n  }\n")),
+                  "bad.bvh:20: expected OFFSET, CHANNELS, JOINT, End Site or '}', found 'MOTION'");
 }
 
 TEST(BvhErrorTest, MissingOpeningBrace) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "JOINT Head\n    {\n", "JOINT Head\n")), "bad.bvh:11: expected '{' after joint 'Head', found 'OFFSET'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "JOINT Head\n    {\n", "JOINT Head\n")),
+                  "bad.bvh:11: expected '{' after joint 'Head', found 'OFFSET'");
 }
 
 TEST(BvhErrorTest, ExtraClosingBrace) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "}\nMOTION", "}\n}\nMOTION")), "bad.bvh:21: expected MOTION after the hierarchy, found '}'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "}\nMOTION", "}\n}\nMOTION")),
+                  "bad.bvh:21: expected MOTION after the hierarchy, found '}'");
 }
 
 TEST(BvhErrorTest, ChannelCountLargerThanNamesListed) {
   EXPECT_CONTAINS(ReadError(Replace(kChain, "CHANNELS 3 Zrotation Xrotation Yrotation\n    JOINT",
-                                "CHANNELS 4 Zrotation Xrotation Yrotation\n    JOINT")), "bad.bvh:10: CHANNELS declares 4 channels but channel 4 is 'JOINT'");
+                                    "CHANNELS 4 Zrotation Xrotation Yrotation\n    JOINT")),
+                  "bad.bvh:10: CHANNELS declares 4 channels but channel 4 is 'JOINT'");
 }
 
 TEST(BvhErrorTest, ChannelCountOutOfRange) {
-  EXPECT_CONTAINS(ReadError(OneJoint("7 Xrotation", "0")), "bad.bvh:5: expected a channel count 0..6");
+  EXPECT_CONTAINS(ReadError(OneJoint("7 Xrotation", "0")),
+                  "bad.bvh:5: expected a channel count 0..6");
   EXPECT_CONTAINS(ReadError(OneJoint("x Xrotation", "0")), "found 'x'");
 }
 
 TEST(BvhErrorTest, UnknownOrRepeatedChannel) {
-  EXPECT_CONTAINS(ReadError(OneJoint("1 Wrotation", "0")), "bad.bvh:5: CHANNELS declares 1 channels but channel 1 is 'Wrotation'");
-  EXPECT_CONTAINS(ReadError(OneJoint("2 Xrotation Xrotation", "0 0")), "bad.bvh:5: channel Xrotation listed twice in joint 'A'");
+  EXPECT_CONTAINS(ReadError(OneJoint("1 Wrotation", "0")),
+                  "bad.bvh:5: CHANNELS declares 1 channels but channel 1 is 'Wrotation'");
+  EXPECT_CONTAINS(ReadError(OneJoint("2 Xrotation Xrotation", "0 0")),
+                  "bad.bvh:5: channel Xrotation listed twice in joint 'A'");
 }
 
 TEST(BvhErrorTest, FrameWithTooFewNumbers) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90 0 0 0 0 0 0 0 0", "1 2 3 90 0 0 0 0 0 0 0")), "bad.bvh:25: frame 1 has 11 numbers, expected 12");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90 0 0 0 0 0 0 0 0", "1 2 3 90 0 0 0 0 0 0 0")),
+                  "bad.bvh:25: frame 1 has 11 numbers, expected 12");
 }
 
 TEST(BvhErrorTest, FrameWithTooManyNumbers) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 0 0 0 0 0 0 0 0 0", "1 2 3 0 0 0 0 0 0 0 0 0 5")), "bad.bvh:24: frame 0 has 13 numbers, expected 12");
+  EXPECT_CONTAINS(
+      ReadError(Replace(kChain, "1 2 3 0 0 0 0 0 0 0 0 0", "1 2 3 0 0 0 0 0 0 0 0 0 5")),
+      "bad.bvh:24: frame 0 has 13 numbers, expected 12");
 }
 
 TEST(BvhErrorTest, NanAndInfinityInFrames) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90", "1 2 nan 90")), "bad.bvh:25: frame 1 value 3 is not finite: 'nan'");
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90", "1 2 3 -inf")), "bad.bvh:25: frame 1 value 4 is not finite");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90", "1 2 nan 90")),
+                  "bad.bvh:25: frame 1 value 3 is not finite: 'nan'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90", "1 2 3 -inf")),
+                  "bad.bvh:25: frame 1 value 4 is not finite");
   EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90", "1 2 3 1e999")), "is not finite");
 }
 
 TEST(BvhErrorTest, NanInOffset) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "OFFSET 0 10 0", "OFFSET 0 NaN 0")), "bad.bvh:8: an OFFSET value is not finite: 'NaN'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "OFFSET 0 10 0", "OFFSET 0 NaN 0")),
+                  "bad.bvh:8: an OFFSET value is not finite: 'NaN'");
 }
 
 TEST(BvhErrorTest, NonNumericTokenInFrame) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90", "1 2 3 9O")), "bad.bvh:25: frame 1 value 4 is not a number: '9O'");
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90", "1 2 3, 90")), "value 3 is not a number: '3,'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90", "1 2 3 9O")),
+                  "bad.bvh:25: frame 1 value 4 is not a number: '9O'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "1 2 3 90", "1 2 3, 90")),
+                  "value 3 is not a number: '3,'");
 }
 
 TEST(BvhErrorTest, ZeroOrNegativeFrameTime) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "Frame Time: 0.04", "Frame Time: 0")), "bad.bvh:23: Frame Time must be a positive number of seconds, found '0'");
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "Frame Time: 0.04", "Frame Time: -0.04")), "found '-0.04'");
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "Frame Time: 0.04", "Frame Time: fast")), "expected a number after 'Frame Time:', found 'fast'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "Frame Time: 0.04", "Frame Time: 0")),
+                  "bad.bvh:23: Frame Time must be a positive number of seconds, found '0'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "Frame Time: 0.04", "Frame Time: -0.04")),
+                  "found '-0.04'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "Frame Time: 0.04", "Frame Time: fast")),
+                  "expected a number after 'Frame Time:', found 'fast'");
 }
 
 TEST(BvhErrorTest, NegativeFrameCount) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "Frames: 2", "Frames: -2")), "bad.bvh:22: expected a frame count after 'Frames:', found '-2'");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "Frames: 2", "Frames: -2")),
+                  "bad.bvh:22: expected a frame count after 'Frames:', found '-2'");
 }
 
 TEST(BvhErrorTest, DuplicateJointNames) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "JOINT Head", "JOINT Spine")), "bad.bvh:10: duplicate joint name 'Spine' (first at line 6)");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "JOINT Head", "JOINT Spine")),
+                  "bad.bvh:10: duplicate joint name 'Spine' (first at line 6)");
 }
 
 TEST(BvhErrorTest, HundredThousandNestedJointsHitMaxDepth) {
@@ -437,21 +490,28 @@ TEST(BvhErrorTest, TooManyFrames) {
 TEST(BvhErrorTest, SecondRoot) {
   const std::string chain = kChain;
   const std::string hierarchy = chain.substr(10, chain.find("MOTION") - 10);
-  EXPECT_CONTAINS(ReadError(chain.substr(0, chain.find("MOTION")) + Replace(hierarchy, "Hips", "Other") + "MOTION\n"), "bad.bvh:21: second ROOT; only one root hierarchy is supported");
+  EXPECT_CONTAINS(ReadError(chain.substr(0, chain.find("MOTION")) +
+                            Replace(hierarchy, "Hips", "Other") + "MOTION\n"),
+                  "bad.bvh:21: second ROOT; only one root hierarchy is supported");
 }
 
 TEST(BvhErrorTest, MissingOffset) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "    OFFSET 0 10 0\n", "")), "joint 'Spine' has no OFFSET (block opened at line 7)");
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "        OFFSET 0 2 0\n", "")), "End Site has no OFFSET");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "    OFFSET 0 10 0\n", "")),
+                  "joint 'Spine' has no OFFSET (block opened at line 7)");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "        OFFSET 0 2 0\n", "")),
+                  "End Site has no OFFSET");
 }
 
 TEST(BvhErrorTest, EndSiteWithChannelsOrChildren) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "OFFSET 0 2 0", "OFFSET 0 2 0 CHANNELS 1 Xrotation")), "bad.bvh:16: End Site cannot have CHANNELS");
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "OFFSET 0 2 0", "OFFSET 0 2 0\nJOINT X")), "bad.bvh:17: JOINT inside an End Site");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "OFFSET 0 2 0", "OFFSET 0 2 0 CHANNELS 1 Xrotation")),
+                  "bad.bvh:16: End Site cannot have CHANNELS");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "OFFSET 0 2 0", "OFFSET 0 2 0\nJOINT X")),
+                  "bad.bvh:17: JOINT inside an End Site");
 }
 
 TEST(BvhErrorTest, MissingJointName) {
-  EXPECT_CONTAINS(ReadError(Replace(kChain, "JOINT Head", "JOINT")), "bad.bvh:10: expected a joint name after JOINT");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "JOINT Head", "JOINT")),
+                  "bad.bvh:10: expected a joint name after JOINT");
 }
 
 TEST(BvhErrorTest, MissingFile) {
@@ -509,7 +569,8 @@ TEST(BvhWriteTest, KeepLayoutRoundTripsExampleRigs) {
       EXPECT_TRUE(a->skeleton.end_sites[e].offset.isApprox(b->skeleton.end_sites[e].offset, 1e-6));
     }
     for (int j = 0; j < a->skeleton.num_joints(); ++j) {
-      EXPECT_LT((a->skeleton.offsets[j] - b->skeleton.offsets[j]).norm(), 1e-6 * (1 + a->skeleton.offsets[j].norm()));
+      EXPECT_LT((a->skeleton.offsets[j] - b->skeleton.offsets[j]).norm(),
+                1e-6 * (1 + a->skeleton.offsets[j].norm()));
     }
     EXPECT_NEAR(a->motion.fps, b->motion.fps, 1e-6 * a->motion.fps);
     EXPECT_EQ(a->motion.num_frames, b->motion.num_frames);
@@ -680,7 +741,8 @@ TEST(BvhCorpusTest, EveryManifestClipLoadsAndRoundTrips) {
     ASSERT_TRUE(a.ok()) << a.status().message();
     ++files[source];
     warnings[source] += static_cast<int>(a->warnings.size());
-    Result<BvhFile> b = ReadBvhString(WriteBvhString(a->skeleton, a->motion), file + " (rewritten)");
+    Result<BvhFile> b =
+        ReadBvhString(WriteBvhString(a->skeleton, a->motion), file + " (rewritten)");
     ASSERT_TRUE(b.ok()) << b.status().message();
     ASSERT_EQ(a->skeleton.names, b->skeleton.names) << file;
     ASSERT_EQ(a->skeleton.channels, b->skeleton.channels) << file;
@@ -713,16 +775,19 @@ TEST(BvhCorpusTest, EveryManifestClipLoadsAndRoundTrips) {
     }
     const double height = std::max(hi - lo, 1e-9);
     double err = 0.0;
-    for (size_t i = 0; i < wa.positions.size(); ++i) err = std::max(err, (wa.positions[i] - wb.positions[i]).norm());
-    for (size_t i = 0; i < wa.end_sites.size(); ++i) err = std::max(err, (wa.end_sites[i] - wb.end_sites[i]).norm());
+    for (size_t i = 0; i < wa.positions.size(); ++i)
+      err = std::max(err, (wa.positions[i] - wb.positions[i]).norm());
+    for (size_t i = 0; i < wa.end_sites.size(); ++i)
+      err = std::max(err, (wa.end_sites[i] - wb.end_sites[i]).norm());
     worst[source] = std::max(worst[source], err / height);
     EXPECT_LT(err / height, 1e-4) << file;
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::printf("corpus: %d files in %.1f s\n", total, seconds);
   for (const auto& [source, n] : files) {
-    std::printf("  %-12s %4d files  %3d warnings  worst round-trip error %.2e of rig height\n", source.c_str(), n,
-                warnings[source], worst[source]);
+    std::printf("  %-12s %4d files  %3d warnings  worst round-trip error %.2e of rig height\n",
+                source.c_str(), n, warnings[source], worst[source]);
   }
   EXPECT_EQ(total, 927);
 }

@@ -1,8 +1,8 @@
 #include "skeleton/kinematics.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "skeleton/rotation.h"
 
@@ -55,7 +55,8 @@ TEST(KinematicsTest, BentElbowHandComputed) {
 }
 
 TEST(KinematicsTest, ChildRotationComposesWithParent) {
-  // Rz(90) on the shoulder then Rx(90) on the elbow: the wrist offset +X is turned by Rz(90)Rx(90) = +Y.
+  // Rz(90) on the shoulder then Rx(90) on the elbow: the wrist offset +X is turned by Rz(90)Rx(90)
+  // = +Y.
   const Skeleton s = Arm();
   Motion m = Motion::RestPose(s, 1, 30.0);
   m.rotation(0, 0) = AxisRotation(2, 90);

@@ -1,10 +1,10 @@
 #include "skeleton/skeleton.h"
 
+#include <gtest/gtest.h>
+
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace anyrig {
 namespace {
