@@ -905,8 +905,7 @@ std::string Analysis::Role(int j) const {
       }
       break;
     case BodyPart::kWing:
-      return d.level == ChainLevel::kBase ? "it raises and folds the wing"
-                                          : "it flaps to lift the body in flight";
+      return "it flaps to lift the body in flight";
     case BodyPart::kFin:
       return "it steers and stabilizes the body while swimming";
     case BodyPart::kSoftTissue:
