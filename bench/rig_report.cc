@@ -1,6 +1,7 @@
 // Rig report: for one clip of every rig (manifest `skeleton` value) prints joints, height,
 // unit, motion root, axes, reference pose, ground, frames, fps, the canonical round-trip
-// error and the direction the clip travels in canonical form.
+// error and the direction the clip travels in canonical form, relative to the root's facing
+// in frame 0 (0 deg = straight ahead; only forward locomotion clips should be near 0).
 //
 //   rig_report [--data DIR] [--profiles DIR] [--all]        table (--all: every clip)
 //   rig_report --write-profiles DIR                          (re)generate configs/rigs/*.yaml
@@ -22,6 +23,7 @@
 #include "skeleton/canonical.h"
 #include "skeleton/kinematics.h"
 #include "skeleton/rig_profile.h"
+#include "skeleton/rotation.h"
 
 namespace {
 
@@ -69,7 +71,9 @@ const Clip& ReportClip(const std::vector<Clip>& clips) {
 
 bool IsForwardLocomotion(const std::string& file) {
   const std::string stem = Stem(file);
-  for (const char* bad : {"back", "left", "right", "turn", "Turn", "Back", "Jump", "toIdle", "Holding"}) {
+  for (const char* bad : {"back", "Back", "left", "Left", "right", "Right", "turn", "Turn", "Trun",
+                          "Change", "Stop", "Side", "Hop", "Leap", "Jump", "toIdle", "Holding",
+                          "Crouch", "Stand", "Crawl"}) {
     if (stem.find(bad) != std::string::npos) return false;
   }
   return stem.find("Walk") != std::string::npos || stem.find("walk") != std::string::npos ||
@@ -331,7 +335,12 @@ int main(int argc, char** argv) {
       const double ground = anyrig::EstimateGroundLevel(*rig, bvh->motion);
       const double error = RoundTripError(*rig, bvh->motion, ground);
       const Motion canonical = anyrig::ToCanonical(*rig, bvh->motion, ground);
-      const Eigen::Vector3d travel = anyrig::EstimateGroundTravel(rig->skeleton, canonical);
+      // Travel in the root's frame-0 facing: mocap takes start facing anywhere.
+      const double heading =
+          anyrig::HeadingAngle(canonical.rotation(0, 0) * Eigen::Vector3d::UnitZ());
+      const Eigen::Vector3d travel =
+          anyrig::AxisRotation(1, -heading * 180.0 / M_PI) *
+          anyrig::EstimateGroundTravel(rig->skeleton, canonical);
       char travel_text[32] = "-";
       if (travel.norm() > 1e-3) {
         std::snprintf(travel_text, sizeof(travel_text), "%+.0fdeg",
