@@ -3,12 +3,14 @@
 # `anyrig view` inlines into its self-contained HTML pages (ES modules cannot be loaded from
 # file:// pages, so a page with no server needs a plain script). Skips itself when done.
 set -euo pipefail
+self="$(cd "$(dirname "$0")" && pwd)/$(basename "$0")"
 cd "$(dirname "$0")/.."
 THREE_VERSION=0.187.0
 ESBUILD_VERSION=0.28.2
 dest=third_party/npm
 bundle="$dest/anyrig-three.js"
-stamp="three@$THREE_VERSION esbuild@$ESBUILD_VERSION"
+# The stamp covers this script too: a changed entry list rebuilds the bundle.
+stamp="three@$THREE_VERSION esbuild@$ESBUILD_VERSION $(sha1sum "$self" | cut -c1-12)"
 if [ -s "$bundle" ] && [ "$(cat "$dest/.anyrig-stamp" 2>/dev/null)" = "$stamp" ]; then
   exit 0
 fi
@@ -24,14 +26,14 @@ import {
   AmbientLight, BufferAttribute, BufferGeometry, Color, DirectionalLight, DynamicDrawUsage,
   GridHelper, Group, InstancedMesh, LineBasicMaterial, LineSegments, Matrix4, Mesh,
   MeshBasicMaterial, MeshLambertMaterial, PerspectiveCamera, Scene, SphereGeometry, Vector3,
-  WebGLRenderer, CircleGeometry,
+  WebGLRenderer, CircleGeometry, CylinderGeometry, Quaternion, Object3D,
 } from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 globalThis.THREE = {
   AmbientLight, BufferAttribute, BufferGeometry, Color, DirectionalLight, DynamicDrawUsage,
   GridHelper, Group, InstancedMesh, LineBasicMaterial, LineSegments, Matrix4, Mesh,
   MeshBasicMaterial, MeshLambertMaterial, PerspectiveCamera, Scene, SphereGeometry, Vector3,
-  WebGLRenderer, CircleGeometry, OrbitControls,
+  WebGLRenderer, CircleGeometry, CylinderGeometry, Quaternion, Object3D, OrbitControls,
 };
 JS
 ./node_modules/.bin/esbuild anyrig-three-entry.js --bundle --format=iife --minify \

@@ -120,7 +120,9 @@ Result<Panel> PreparePanel(const RenderClip& clip, const RenderOptions& options)
   }
   panel.targets.resize(T);
   for (int t = 0; t < T; ++t) {
-    const int lo = std::max(0, t - half), hi = std::min(T, t + half + 1);
+    // A symmetric window, narrowed at the clip's ends, so steady travel causes no lag there.
+    const int w = std::min({half, t, T - 1 - t});
+    const int lo = t - w, hi = t + w + 1;
     panel.targets[t] = (prefix[hi] - prefix[lo]) / (hi - lo);
   }
   return panel;

@@ -1,0 +1,46 @@
+#include "app/render/cli_args.h"
+
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+namespace anyrig::render {
+namespace {
+
+const std::vector<OptionSpec> kSpecs = {
+    {"--output", "-o", "OUT", "output"},
+    {"--label", "", "TEXT", "label"},
+    {"--loop", "", "", "a flag"},
+};
+
+TEST(CliArgsTest, ValuesFlagsAndRepeats) {
+  auto parsed = ParseArgs({"render", "a.bvh", "-o", "x.png", "--label=one", "--label", "two", "--loop", "b.bvh"},
+                          1, kSpecs);
+  ASSERT_TRUE(parsed.ok()) << parsed.status().message();
+  EXPECT_EQ(parsed->positional, (std::vector<std::string>{"a.bvh", "b.bvh"}));
+  EXPECT_EQ(parsed->Get("--output"), "x.png");
+  EXPECT_EQ(parsed->GetAll("--label"), (std::vector<std::string>{"one", "two"}));
+  EXPECT_TRUE(parsed->Has("--loop"));
+  EXPECT_FALSE(parsed->Has("--title"));
+  EXPECT_EQ(parsed->Get("--title", "fallback"), "fallback");
+}
+
+TEST(CliArgsTest, ErrorsNameTheOption) {
+  auto unknown = ParseArgs({"render", "--colour", "red"}, 1, kSpecs);
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.status().message().find("--colour"), std::string::npos);
+  EXPECT_FALSE(ParseArgs({"render", "-o"}, 1, kSpecs).ok());
+  EXPECT_FALSE(ParseArgs({"render", "--loop=yes"}, 1, kSpecs).ok());
+  auto help = ParseArgs({"render", "--help"}, 1, kSpecs);
+  ASSERT_TRUE(help.ok());
+  EXPECT_TRUE(help->help);
+  auto dashdash = ParseArgs({"render", "--", "-odd.bvh"}, 1, kSpecs);
+  ASSERT_TRUE(dashdash.ok());
+  EXPECT_EQ(dashdash->positional.front(), "-odd.bvh");
+  std::ostringstream out;
+  PrintOptions(out, kSpecs);
+  EXPECT_NE(out.str().find("-o, --output OUT"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace anyrig::render
