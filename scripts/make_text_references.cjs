@@ -1,6 +1,6 @@
 // Writes the parity references of the sentence encoder: for every sentence the token ids and
 // the 512-D embedding that the JavaScript package computes.
-//   node make_text_references.cjs MANIFEST OUT_DIR
+//   node make_text_references.cjs MANIFEST DESCRIBER_YAML OUT_DIR
 // OUT_DIR/use_lite_references.json: sentences, kinds, ids;
 // OUT_DIR/use_lite_references.f32: embeddings, float32 little-endian [N, 512].
 // Called by scripts/make_text_references.sh, which installs the packages.
@@ -29,41 +29,23 @@ function captions(manifestPath, count) {
   return picked;
 }
 
-// Joint descriptions in the style of skeleton/describer.h (neutral, functional English).
-const JOINTS = [
-  'root of the body, it carries the whole body position and heading',
-  'base of the spine, between the hips',
-  'middle of the spine',
-  'upper spine, the chest',
-  'base of the neck',
-  'the head, it looks around and leads the gaze',
-  'the jaw, it opens and closes the mouth',
-  'proximal segment of the left front limb (upper arm)',
-  'middle segment of the left front limb (forearm)',
-  'distal segment of the left front limb (hand)',
-  'proximal segment of the right front limb (upper arm)',
-  'distal segment of the right front limb (hand)',
-  'distal segment of the left front limb (foreleg), it touches the ground during locomotion',
-  'distal segment of the right front limb (foreleg), it touches the ground during locomotion',
-  'proximal segment of the left hind limb (thigh)',
-  'middle segment of the left hind limb (shin)',
-  'distal segment of the left hind limb (foot), it touches the ground during locomotion',
-  'tip of the left hind limb (toes), it touches the ground during locomotion',
-  'proximal segment of the right hind limb (thigh)',
-  'distal segment of the right hind limb (foot), it touches the ground during locomotion',
-  'base of the tail, it balances the body',
-  'tip of the tail',
-  'proximal segment of the left wing, it flaps during flight',
-  'tip of the right wing',
-  'left leg of the second pair, distal segment, it touches the ground during locomotion',
-  'right leg of the fourth pair, proximal segment',
-  'digit of the left front limb (thumb)',
-  'twist helper of the right front limb, it follows the main chain',
-  'left eye',
-  'the tongue',
-  'body segment of a limbless body, it bends during locomotion',
-  'a point on the ground that the left hind limb reaches (ground target)',
-];
+// Joint descriptions from the describer: the `text:` lines of `anyrig bvh describe` YAML
+// (for every example rig), distinct, a deterministic spread of `count`.
+function jointDescriptions(yamlPath, count) {
+  const all = [];
+  for (const line of fs.readFileSync(yamlPath, 'utf8').split('\n')) {
+    const m = line.match(/^\s+text: (".*")\s*$/);
+    if (m) {
+      const text = JSON.parse(m[1]);
+      if (!all.includes(text)) all.push(text);
+    }
+  }
+  if (all.length === 0) throw new Error(`no joint descriptions in ${yamlPath}`);
+  const step = Math.max(1, Math.floor(all.length / count));
+  const picked = [];
+  for (let i = 0; i < all.length && picked.length < count; i += step) picked.push(all[i]);
+  return picked;
+}
 
 function longSentence(words) {
   const vocabulary = ('the quick brown fox jumps over a lazy dog while a person walks forward ' +
@@ -85,11 +67,11 @@ const ODD = [
 ];
 
 (async () => {
-  const [manifest, outDir] = process.argv.slice(2);
+  const [manifest, describerYaml, outDir] = process.argv.slice(2);
   const model = await initModel(modelSource);
   const sentences = [];
   for (const text of captions(manifest, 60)) sentences.push({text, kind: 'caption'});
-  for (const text of JOINTS) sentences.push({text, kind: 'joint'});
+  for (const text of jointDescriptions(describerYaml, 40)) sentences.push({text, kind: 'joint'});
   for (const text of ODD) sentences.push({text, kind: 'odd'});
   const embeddings = new Float32Array(sentences.length * 512);
   for (let i = 0; i < sentences.length; i++) {

@@ -78,8 +78,8 @@ TEST(SentenceEncoderTest, MatchesTheJavaScriptPackage) {
       worst_text = references[i].text.substr(0, 60);
     }
   }
-  std::printf("parity: ids identical for %d of %zu sentences; worst cosine %.7f (\"%s\")\n",
-              ids_equal, references.size(), worst, worst_text.c_str());
+  std::printf("parity: ids identical for %d of %zu sentences; worst cosine %.9f, 1 - cos = %.2e "
+              "(\"%s\")\n", ids_equal, references.size(), worst, 1.0 - worst, worst_text.c_str());
 }
 
 TEST(SentenceEncoderTest, EmbeddingsAreUnitVectorsAndBatchIndependent) {
