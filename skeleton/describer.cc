@@ -273,7 +273,9 @@ class Analysis {
   bool HasMirror(const Limb& limb) const;
   void ClassifyLimbs();
   void LabelAxial();
-  void AssignLimbLevels(const Limb& limb);
+  std::vector<int> MainChain(const Limb& limb) const;
+  bool GirdleShaped(const std::vector<int>& chain) const;
+  void AssignLimbLevels(const Limb& limb, const std::vector<int>& chain, bool girdle);
   void AssignChainLevels(BodyPart part);
   void AssignRunLevels(BodyPart part, bool within_limbs);
   std::string Role(int joint) const;
@@ -730,9 +732,9 @@ void Analysis::AssignChainLevels(BodyPart part) {
   }
 }
 
-void Analysis::AssignLimbLevels(const Limb& limb) {
-  // Main chain: from the top, follow the child that is no helper or digit and leads to the
-  // longest chain; stop at a joint that fans out into three or more (a hand with fingers).
+// Main chain of a limb: from the top, follow the child that is no helper or digit and leads to
+// the longest chain; stop at a joint that fans out into three or more (a hand with fingers).
+std::vector<int> Analysis::MainChain(const Limb& limb) const {
   std::vector<int> height(num_, 0);
   for (int j = num_ - 1; j > 0; --j) {
     height[sk_.parents[j]] = std::max(height[sk_.parents[j]], height[j] + 1);
@@ -755,6 +757,20 @@ void Analysis::AssignLimbLevels(const Limb& limb) {
     }
     chain.push_back(best);
   }
+  return chain;
+}
+
+// The first segment of the chain looks like a girdle bone (clavicle, hip joint): short before
+// a long segment, or running sideways before a segment that does not.
+bool Analysis::GirdleShaped(const std::vector<int>& chain) const {
+  if (chain.size() < 3) return false;
+  const Eigen::Vector3d first = pos_[chain[1]] - pos_[chain[0]];
+  const Eigen::Vector3d second = pos_[chain[2]] - pos_[chain[1]];
+  auto sideways = [](const Eigen::Vector3d& v) { return std::abs(v.x()) >= 0.7 * v.norm(); };
+  return first.norm() < 0.6 * second.norm() || (sideways(first) && !sideways(second));
+}
+
+void Analysis::AssignLimbLevels(const Limb& limb, const std::vector<int>& chain, bool girdle) {
   const int n = static_cast<int>(chain.size());
   int distal = -1;
   for (int i = 0; i < n && distal < 0; ++i) {
@@ -788,9 +804,12 @@ void Analysis::AssignLimbLevels(const Limb& limb) {
     } else if (i == distal) {
       levels[i] = ChainLevel::kDistal;
     } else if (i == 0) {
-      levels[i] = hint && *hint < ChainLevel::kDistal && *hint != ChainLevel::kBase
-                      ? *hint
-                      : (end >= 2 || n >= 3 ? ChainLevel::kBase : ChainLevel::kProximal);
+      // The base is a girdle bone: named so, or shaped so (decided per limb family).
+      if (hint && *hint < ChainLevel::kDistal) {
+        levels[i] = *hint;
+      } else {
+        levels[i] = girdle ? ChainLevel::kBase : ChainLevel::kProximal;
+      }
     } else if (hint && *hint > ChainLevel::kBase && *hint < ChainLevel::kDistal) {
       levels[i] = *hint;
     } else {
@@ -961,14 +980,29 @@ std::vector<JointDescription> Analysis::Run() {
     }
     if (p == BodyPart::kHindLeg || p == BodyPart::kLegPair) carries_hind_[a] = true;
   }
-  for (const Limb& limb : limbs_) {
-    const BodyPart p = limb.part;
+  // Whether limbs start with a girdle bone is voted per family (both arms, both hind legs,
+  // one pair of legs), so a pose that differs left and right cannot make them read apart.
+  std::vector<std::vector<int>> chains(limbs_.size());
+  std::map<std::pair<BodyPart, int>, std::pair<int, int>> girdle_votes;  // yes, all
+  auto is_walking_limb = [](BodyPart p) {
+    return p == BodyPart::kArm || p == BodyPart::kFrontLeg || p == BodyPart::kHindLeg ||
+           p == BodyPart::kLegPair;
+  };
+  for (size_t i = 0; i < limbs_.size(); ++i) {
+    if (limbs_[i].ground_target || !is_walking_limb(limbs_[i].part)) continue;
+    chains[i] = MainChain(limbs_[i]);
+    auto& votes = girdle_votes[{limbs_[i].part, limbs_[i].pair}];
+    votes.first += GirdleShaped(chains[i]);
+    ++votes.second;
+  }
+  for (size_t i = 0; i < limbs_.size(); ++i) {
+    const Limb& limb = limbs_[i];
     if (limb.ground_target) {
       out_[limb.top].segment = LimbSegment::kGroundTarget;
       out_[limb.top].level = ChainLevel::kTip;
-    } else if (p == BodyPart::kArm || p == BodyPart::kFrontLeg || p == BodyPart::kHindLeg ||
-               p == BodyPart::kLegPair) {
-      AssignLimbLevels(limb);
+    } else if (is_walking_limb(limb.part)) {
+      const auto& votes = girdle_votes[{limb.part, limb.pair}];
+      AssignLimbLevels(limb, chains[i], 2 * votes.first >= votes.second);
     }
   }
   for (BodyPart p : {BodyPart::kTail, BodyPart::kTongue, BodyPart::kJaw, BodyPart::kEar,

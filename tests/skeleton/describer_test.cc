@@ -62,7 +62,7 @@ RigBuilder UnnamedBiped() {
   b.Add("Bone.004", neck, {0, 1.7, 0.02});
   for (double s : {1.0, -1.0}) {
     int j = b.Add("Bone.0" + std::to_string(b.positions.size()), chest, {0.05 * s, 1.5, 0});
-    j = b.Add("Bone.0" + std::to_string(b.positions.size()), j, {0.2 * s, 1.5, 0});
+    j = b.Add("Bone.0" + std::to_string(b.positions.size()), j, {0.17 * s, 1.5, 0});
     j = b.Add("Bone.0" + std::to_string(b.positions.size()), j, {0.45 * s, 1.5, 0});
     b.Add("Bone.0" + std::to_string(b.positions.size()), j, {0.7 * s, 1.5, 0});
   }
@@ -144,6 +144,36 @@ TEST(DescriberTest, UnnamedBipedFromGeometryOnly) {
   EXPECT_NE(d[15].text.find("touches the ground"), std::string::npos) << d[15].text;
   EXPECT_EQ(d[6].level, ChainLevel::kProximal);
   EXPECT_EQ(d[7].level, ChainLevel::kMiddle);
+}
+
+TEST(DescriberTest, EngineNamingsReadLikeTheUnnamedRig) {
+  // The same biped with Unreal-style and Mixamo-style names: names and geometry agree on every
+  // side, part and level (a girdle bone is short, a thigh is not).
+  const std::vector<std::string> unreal = {
+      "pelvis",     "spine_01",   "spine_02",   "neck_01",   "head",       "clavicle_l",
+      "upperarm_l", "lowerarm_l", "hand_l",     "clavicle_r", "upperarm_r", "lowerarm_r",
+      "hand_r",     "thigh_l",    "calf_l",     "foot_l",    "ball_l",     "thigh_r",
+      "calf_r",     "foot_r",     "ball_r"};
+  const std::vector<std::string> mixamo = {
+      "mixamorig:Hips",         "mixamorig:Spine",        "mixamorig:Spine1",
+      "mixamorig:Neck",         "mixamorig:Head",         "mixamorig:LeftShoulder",
+      "mixamorig:LeftArm",      "mixamorig:LeftForeArm",  "mixamorig:LeftHand",
+      "mixamorig:RightShoulder", "mixamorig:RightArm",    "mixamorig:RightForeArm",
+      "mixamorig:RightHand",    "mixamorig:LeftUpLeg",    "mixamorig:LeftLeg",
+      "mixamorig:LeftFoot",     "mixamorig:LeftToeBase",  "mixamorig:RightUpLeg",
+      "mixamorig:RightLeg",     "mixamorig:RightFoot",    "mixamorig:RightToeBase"};
+  const auto reference = UnnamedBiped().Describe();
+  for (const auto& names : {unreal, mixamo}) {
+    RigBuilder b = UnnamedBiped();
+    ASSERT_EQ(b.skeleton.names.size(), names.size());
+    b.skeleton.names = names;
+    const auto d = b.Describe();
+    for (size_t j = 0; j < d.size(); ++j) {
+      EXPECT_EQ(d[j].side, reference[j].side) << names[j] << ": " << d[j].text;
+      EXPECT_EQ(d[j].part, reference[j].part) << names[j] << ": " << d[j].text;
+      EXPECT_EQ(d[j].level, reference[j].level) << names[j] << ": " << d[j].text;
+    }
+  }
 }
 
 TEST(DescriberTest, UnnamedQuadrupedFrontHindAndSwungTail) {
