@@ -781,6 +781,8 @@ TEST(BvhCorpusTest, EveryManifestClipLoadsAndRoundTrips) {
       err = std::max(err, (wa.end_sites[i] - wb.end_sites[i]).norm());
     worst[source] = std::max(worst[source], err / height);
     EXPECT_LT(err / height, 1e-4) << file;
+    // The stricter bound of the example rigs, relative to the rig size (box diagonal).
+    EXPECT_LT(err / RigSize(wa), 1e-6) << file;
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
