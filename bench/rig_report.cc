@@ -123,14 +123,17 @@ double UnitFor(const std::string& rig, const std::string& source) {
   return 1.0;  // Bandai, ACCAD, CC3, Daz: centimetres
 }
 
-// Largest distance between source and round-tripped world points, over height.
+// Largest distance between source and round-tripped world points, over height: joints from
+// the motion root on (folded ancestors that move come back still, by design) and End Sites.
 double RoundTripError(const CanonicalRig& rig, const Motion& motion, double ground) {
   const Motion back = anyrig::FromCanonical(rig, anyrig::ToCanonical(rig, motion, ground), ground);
   const anyrig::WorldMotion a = anyrig::ForwardKinematics(rig.source, motion);
   const anyrig::WorldMotion b = anyrig::ForwardKinematics(rig.source, back);
   double worst = 0;
-  for (size_t i = 0; i < a.positions.size(); ++i) {
-    worst = std::max(worst, (a.positions[i] - b.positions[i]).norm());
+  for (int t = 0; t < a.num_frames; ++t) {
+    for (int j = rig.motion_root; j < a.num_joints; ++j) {
+      worst = std::max(worst, (a.position(t, j) - b.position(t, j)).norm());
+    }
   }
   for (size_t i = 0; i < a.end_sites.size(); ++i) {
     worst = std::max(worst, (a.end_sites[i] - b.end_sites[i]).norm());
@@ -212,6 +215,36 @@ int WriteProfiles(const std::string& data, const std::vector<std::string>& order
       profile.reference_pose =
           anyrig::PinPose(skeleton, anyrig::PoseAtFrame(motion, 0), {2, 0, 1},
                           ref_clip.file + " frame 0");
+    }
+    // Files of one rig can disagree on End Sites (Bandai: 0 or 5-10 cm), which moves the
+    // measured height; where the clips share every joint offset below the motion root, pin
+    // the largest height so all clips of the rig scale alike.
+    {
+      bool same_bones = true;
+      double tallest = 0;
+      const int first = root.ok() ? *root + 1 : 1;
+      for (const Clip& c : clips) {
+        auto file = anyrig::ReadBvhFile(data + "/" + c.file);
+        if (!file.ok() || file->skeleton.names != skeleton.names) {
+          same_bones = false;
+          break;
+        }
+        // Tolerance: 0.1% of the largest bone (Bandai files differ by 0.04 cm here and there).
+        double scale = 0;
+        for (int j = first; j < skeleton.num_joints(); ++j) {
+          scale = std::max(scale, skeleton.offsets[j].norm());
+        }
+        for (int j = first; j < skeleton.num_joints(); ++j) {
+          same_bones &= (file->skeleton.offsets[j] - skeleton.offsets[j]).norm() <= 1e-3 * scale;
+        }
+        auto rig = anyrig::MakeCanonicalRig(file->skeleton, file->motion, profile);
+        if (!rig.ok()) {
+          same_bones = false;
+          break;
+        }
+        tallest = std::max(tallest, rig->measured_height);
+      }
+      if (same_bones && clips.size() > 1) profile.height = tallest;
     }
     // Quaternius clips are in-place loops that share one world frame; where the reference
     // pose is turned away from the way the Walk/Run clip goes, pin the forward axis to it.

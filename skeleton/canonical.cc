@@ -505,11 +505,13 @@ Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& moti
     lo = std::min(lo, y);
     hi = std::max(hi, y);
   }
-  rig.height = hi - lo;
-  if (!(rig.height > 1e-9 * OffsetScale(source))) {
+  rig.measured_height = hi - lo;
+  if (!(rig.measured_height > 1e-9 * OffsetScale(source))) {
     return Status::Error("the reference pose of rig '" + profile.name +
-                         "' has no vertical extent (height " + std::to_string(rig.height) + ")");
+                         "' has no vertical extent (height " +
+                         std::to_string(rig.measured_height) + ")");
   }
+  rig.height = profile.height ? *profile.height : rig.measured_height;
 
   // Which translations are animated: position channels whose values leave the OFFSET.
   rig.animated_translation.assign(n, false);

@@ -52,7 +52,10 @@ struct CanonicalRig {
   std::string forward_source;  // "profile", "sides", "head-tail", "default"
   Eigen::Matrix3d source_to_canonical = Eigen::Matrix3d::Identity();  // C
 
-  double height = 1.0;  // source units: vertical extent of the reference pose, End Sites included
+  // Source units: the profile's pinned height, else the vertical extent of the reference pose
+  // (End Sites included); measured_height is always the latter.
+  double height = 1.0;
+  double measured_height = 1.0;
   std::optional<double> cm_per_unit;
   // Joints (source indices) whose local translation is carried as animated (position channels
   // in the canonical skeleton).

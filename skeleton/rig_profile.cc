@@ -262,7 +262,7 @@ class Reader {
   }
 
   Status Profile(const YAML::Node& root, RigProfile* profile) const {
-    Status s = CheckKeys("", root, {"name", "match", "cm_per_unit", "up", "forward",
+    Status s = CheckKeys("", root, {"name", "match", "cm_per_unit", "height", "up", "forward",
                                     "motion_root", "reference_pose"});
     if (!s.ok()) return s;
     if (!root["name"]) return Error("name", root, "missing (every profile has a name)");
@@ -289,6 +289,13 @@ class Reader {
       if (s.ok() && cm <= 0) s = Error("cm_per_unit", root["cm_per_unit"], "must be > 0");
       if (!s.ok()) return s;
       profile->cm_per_unit = cm;
+    }
+    if (root["height"]) {
+      double height = 0;
+      s = Double("height", root["height"], &height);
+      if (s.ok() && height <= 0) s = Error("height", root["height"], "must be > 0");
+      if (!s.ok()) return s;
+      profile->height = height;
     }
     Eigen::Vector3d axis;
     if (root["up"]) {
@@ -434,6 +441,7 @@ std::string RigProfileToYaml(const RigProfile& profile) {
     }
   }
   if (profile.cm_per_unit) out << "cm_per_unit: " << FormatNumber(*profile.cm_per_unit) << "\n";
+  if (profile.height) out << "height: " << FormatNumber(*profile.height) << "\n";
   if (profile.up) out << "up: " << FormatAxis(*profile.up) << "\n";
   if (profile.forward) out << "forward: " << FormatAxis(*profile.forward) << "\n";
   if (!profile.motion_root.empty()) out << "motion_root: " << Quote(profile.motion_root) << "\n";

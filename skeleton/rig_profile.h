@@ -10,6 +10,8 @@
 //     rest_extent: [0.45, 4.62, 1.01]   # optional rest-pose bounding box (source units),
 //     extent_tolerance: 0.01            # relative tolerance (default 0.01)
 //   cm_per_unit: 1.0              # absent: unknown
+//   height: 145.4                 # optional, source units: pins the rig height (files of one
+//                                 # rig can disagree on End Sites, the scale must not)
 //   up: +Y                        # optional override (+X, -X, +Y, ..., or [x, y, z])
 //   forward: +Z                   # optional override, in the reference pose's world frame
 //   motion_root: Hips             # optional; absent: detected from the motion
@@ -71,6 +73,7 @@ struct RigProfile {
   std::string file;  // where it was loaded from; empty for built-in profiles
   std::vector<RigMatchRule> match;
   std::optional<double> cm_per_unit;
+  std::optional<double> height;            // source units; absent: measured
   std::optional<Eigen::Vector3d> up;       // unit vector in source coordinates
   std::optional<Eigen::Vector3d> forward;  // unit vector, reference-pose world frame
   std::string motion_root;                 // empty: detected

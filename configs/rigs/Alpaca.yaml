@@ -7,6 +7,7 @@ match:
     names: ["Back", "Ear3_L", "FrontLowerLeg_R", "Tail3"]
     rest_extent: [0.393782, 6.914839, 1.592676]
     extent_tolerance: 0.01
+height: 4.43947095977
 reference_pose:
   from: pinned
   note: "quaternius/Alpaca__Idle.bvh frame 0"

@@ -7,6 +7,7 @@ match:
     names: ["Body", "Tail1", "FrontLeg_R", "FrontFoot_L"]
     rest_extent: [4.616064, 29.927417, 11.804678]
     extent_tolerance: 0.01
+height: 13.397808
 forward: +Z
 reference_pose:
   from: pinned

@@ -7,6 +7,7 @@ match:
     names: ["Back", "FrontUpperLeg_L", "BackLeg_R", "Tail7"]
     rest_extent: [0.826898, 9.69669, 2.763021]
     extent_tolerance: 0.01
+height: 3.21418109092
 reference_pose:
   from: pinned
   note: "quaternius/Cow__Idle.bvh frame 0"

@@ -7,6 +7,7 @@ match:
     names: ["Back", "Ear3_L", "FrontLowerLeg_R", "Tail3"]
     rest_extent: [0.354336, 6.141797, 1.507237]
     extent_tolerance: 0.01
+height: 3.35632856264
 reference_pose:
   from: pinned
   note: "quaternius/Deer__Idle.bvh frame 0"

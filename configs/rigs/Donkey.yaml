@@ -7,6 +7,7 @@ match:
     names: ["Back", "Ear4_L", "BackUpperLeg_L", "Tail7"]
     rest_extent: [0.354337, 5.794286, 1.418256]
     extent_tolerance: 0.01
+height: 2.98493480294
 reference_pose:
   from: pinned
   note: "quaternius/Donkey__Idle.bvh frame 0"

@@ -7,6 +7,7 @@ match:
     names: ["Back", "Ear1_R", "BackLowerLeg_L", "Tail8"]
     rest_extent: [0.446124, 4.617543, 1.010577]
     extent_tolerance: 0.01
+height: 2.05751503758
 reference_pose:
   from: pinned
   note: "quaternius/Fox__Idle.bvh frame 0"

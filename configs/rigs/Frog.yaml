@@ -7,6 +7,7 @@ match:
     names: ["Body", "Head", "FrontLowLeg_R", "BackFoot_R"]
     rest_extent: [2.639141, 2.708103, 2.038416]
     extent_tolerance: 0.01
+height: 1.782893
 reference_pose:
   from: pinned
   note: "quaternius/Frog__Frog_Idle.bvh frame 0"

@@ -7,6 +7,7 @@ match:
     names: ["Torso", "PalmI_L", "Ring2_R", "FootBack_R"]
     rest_extent: [1.919788, 5.457705, 1.013775]
     extent_tolerance: 0.01
+height: 4.82202640169
 reference_pose:
   from: pinned
   note: "quaternius/George__Idle.bvh frame 0"

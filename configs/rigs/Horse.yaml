@@ -7,6 +7,7 @@ match:
     names: ["Back", "Ear4_L", "BackUpperLeg_L", "Tail7"]
     rest_extent: [0.442921, 7.205489, 1.832702]
     extent_tolerance: 0.01
+height: 3.73976117751
 reference_pose:
   from: pinned
   note: "quaternius/Horse__Idle.bvh frame 0"

@@ -7,6 +7,7 @@ match:
     names: ["Back", "Ear4_L", "BackUpperLeg_L", "Tail7"]
     rest_extent: [0.442921, 7.20549, 1.832702]
     extent_tolerance: 0.01
+height: 3.73975996533
 reference_pose:
   from: pinned
   note: "quaternius/Horse_White__Idle.bvh frame 0"

@@ -7,6 +7,7 @@ match:
     names: ["Back", "Ear4_L", "BackLeg_L", "Tail6"]
     rest_extent: [0.494127, 4.747235, 0.998324]
     extent_tolerance: 0.01
+height: 2.59440036967
 reference_pose:
   from: pinned
   note: "quaternius/Husky__Idle.bvh frame 0"

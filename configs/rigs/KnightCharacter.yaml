@@ -7,6 +7,7 @@ match:
     names: ["Foot_L", "UpperArm_L", "Palm_R", "Foot_R"]
     rest_extent: [1.085042, 6.394869, 0.317389]
     extent_tolerance: 0.01
+height: 4.1277492775
 reference_pose:
   from: pinned
   note: "quaternius/KnightCharacter__Idle.bvh frame 0"

@@ -7,6 +7,7 @@ match:
     names: ["Body", "FrontLeg_L", "Tail3", "BackFoot_L"]
     rest_extent: [1.495868, 9.619574, 3.093121]
     extent_tolerance: 0.01
+height: 4.9661304292
 forward: +Z
 reference_pose:
   from: pinned

@@ -7,6 +7,7 @@ match:
     names: ["FrontFoot_R", "FrontUpLeg_L", "Tail5", "BackFoot_L"]
     rest_extent: [1.121278, 4.566679, 2.406131]
     extent_tolerance: 0.01
+height: 1.422554
 reference_pose:
   from: pinned
   note: "quaternius/Rat__Rat_Idle.bvh frame 0"

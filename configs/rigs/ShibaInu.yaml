@@ -7,6 +7,7 @@ match:
     names: ["Back", "Ear3_L", "FrontLowerLeg_R", "Tail3"]
     rest_extent: [0.494127, 4.735993, 0.998326]
     extent_tolerance: 0.01
+height: 2.53564169367
 reference_pose:
   from: pinned
   note: "quaternius/ShibaInu__Idle.bvh frame 0"

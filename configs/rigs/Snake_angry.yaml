@@ -7,6 +7,7 @@ match:
     names: ["Body", "Head", "Mouth", "Tongue3"]
     rest_extent: [0.108326, 3.619757, 0.974835]
     extent_tolerance: 0.01
+height: 2.563998
 reference_pose:
   from: pinned
   note: "quaternius/Snake_angry__Snake_Idle.bvh frame 0"

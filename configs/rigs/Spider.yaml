@@ -7,6 +7,7 @@ match:
     names: ["Body", "MidBackLeg2_L", "MidBackLeg2_R", "MidBackFoot_R"]
     rest_extent: [5.647003, 4.095389, 4.859662]
     extent_tolerance: 0.01
+height: 1.82164517666
 reference_pose:
   from: pinned
   note: "quaternius/Spider__Spider_Idle.bvh frame 0"

@@ -7,6 +7,7 @@ match:
     names: ["Back", "Head", "BackUpperLeg_L", "Tail3"]
     rest_extent: [0.43145, 6.296571, 1.577359]
     extent_tolerance: 0.01
+height: 3.06186100802
 reference_pose:
   from: pinned
   note: "quaternius/Stag__Idle.bvh frame 0"

@@ -7,6 +7,7 @@ match:
     names: ["Body", "Tail1", "FrontLeg_R", "FrontFoot_L"]
     rest_extent: [3.863425, 17.923512, 8.702024]
     extent_tolerance: 0.01
+height: 8.931872
 forward: +Z
 reference_pose:
   from: pinned

@@ -7,6 +7,7 @@ match:
     names: ["Body", "FrontLeg_L", "Tail3", "BackFoot_L"]
     rest_extent: [5.795138, 23.975969, 8.115038]
     extent_tolerance: 0.01
+height: 13.622709
 forward: +Z
 reference_pose:
   from: pinned

@@ -7,6 +7,7 @@ match:
     names: ["Body", "Tail1", "FrontLeg_R", "FrontFoot_L"]
     rest_extent: [4.134045, 14.632206, 8.749106]
     extent_tolerance: 0.01
+height: 8.609476
 forward: +Z
 reference_pose:
   from: pinned

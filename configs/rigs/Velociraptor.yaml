@@ -7,6 +7,7 @@ match:
     names: ["Body", "FrontLeg_L", "Tail3", "BackFoot_L"]
     rest_extent: [1.931712, 9.994855, 3.238022]
     extent_tolerance: 0.01
+height: 5.08427040432
 forward: +Z
 reference_pose:
   from: pinned

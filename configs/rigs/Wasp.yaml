@@ -7,6 +7,7 @@ match:
     names: ["Body", "Abdomen3", "TopLeg3_R", "TopLeg3_L"]
     rest_extent: [0.693692, 4.634818, 0.701581]
     extent_tolerance: 0.01
+height: 2.41446662098
 motion_root: "Body"
 reference_pose:
   from: pinned

@@ -7,6 +7,7 @@ match:
     names: ["Back", "Ear1_R", "BackLowerLeg_L", "Tail8"]
     rest_extent: [0.455621, 4.483547, 1.010577]
     extent_tolerance: 0.01
+height: 2.09853051892
 reference_pose:
   from: pinned
   note: "quaternius/Wolf__Idle.bvh frame 0"

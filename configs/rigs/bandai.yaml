@@ -6,6 +6,7 @@ match:
     joints: 22
     names: ["Hips", "UpperArm_L", "UpperLeg_L", "Toes_R"]
 cm_per_unit: 1
+height: 145.428421876
 motion_root: "Hips"
 reference_pose:
   from: pinned

@@ -8,6 +8,7 @@ match:
     rest_extent: [25.645728, 132.462791, 13.121805]
     extent_tolerance: 0.25
 cm_per_unit: 1
+height: 169.691704818
 reference_pose:
   from: pinned
   note: "cmu-extra/cc3/001_01.bvh frame 0"

@@ -8,6 +8,7 @@ match:
     rest_extent: [152.11368, 152.68584, 17.3608]
     extent_tolerance: 0.25
 cm_per_unit: 1
+height: 152.68584
 reference_pose:
   from: rest
   note: "BVH rest pose (checked plausible on 05_14)"

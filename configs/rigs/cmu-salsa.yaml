@@ -8,6 +8,7 @@ match:
     rest_extent: [1.18839, 1.192858, 0.135632]
     extent_tolerance: 0.25
 cm_per_unit: 100
+height: 1.192858
 reference_pose:
   from: rest
   note: "BVH rest pose (checked plausible on 60_01_scaled)"

@@ -145,6 +145,14 @@ TEST(CanonicalTest, ProfileOverridesAxes) {
   ASSERT_TRUE(rig.ok());
   EXPECT_EQ(rig->forward_source, "profile");
   EXPECT_LT((rig->forward - Eigen::Vector3d::UnitX()).norm(), 1e-12);
+  // A pinned height sets the scale; the measured one stays available.
+  profile.height = 200.0;
+  auto pinned = MakeCanonicalRig(s, Motion(), profile);
+  ASSERT_TRUE(pinned.ok());
+  EXPECT_EQ(pinned->height, 200.0);
+  EXPECT_NEAR(pinned->measured_height, 170.0, 1e-9);
+  EXPECT_NEAR(CanonicalRestPosition(*pinned, "Spine").y() - CanonicalRestPosition(*pinned, "Hips").y(),
+              20.0 / 200.0, 1e-12);
 }
 
 TEST(CanonicalTest, GroundOfAMotionStandingAtMinus100) {

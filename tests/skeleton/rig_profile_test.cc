@@ -17,6 +17,7 @@ match:
   joints: 3
   names: [Spine]
 cm_per_unit: 5.644
+height: 170
 up: +Z
 forward: [0, -2, 0]
 motion_root: Hips
@@ -51,6 +52,7 @@ TEST(RigProfileTest, ParsesEveryField) {
   EXPECT_EQ(profile->match[0].root, "Hips");
   EXPECT_EQ(profile->match[0].num_joints, 3);
   EXPECT_DOUBLE_EQ(*profile->cm_per_unit, 5.644);
+  EXPECT_DOUBLE_EQ(*profile->height, 170.0);
   EXPECT_EQ(*profile->up, Eigen::Vector3d(0, 0, 1));
   EXPECT_EQ(*profile->forward, Eigen::Vector3d(0, -1, 0));
   EXPECT_EQ(profile->motion_root, "Hips");
@@ -76,6 +78,8 @@ TEST(RigProfileTest, UnknownKeysAreErrorsNamingTheDottedPathAndFile) {
 TEST(RigProfileTest, BadValuesNameTheirKey) {
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
            {"name: a\ncm_per_unit: -1\n", "cm_per_unit"},
+           {"name: a\nheight: 0\n", "height"},
+           {"name: a\nheight: tall\n", "height"},
            {"name: a\nup: sideways\n", "up"},
            {"name: a\nup: +Y\nforward: -Y\n", "forward"},
            {"name: a\nmatch: {joints: many}\n", "match.joints"},
