@@ -1,5 +1,7 @@
 #include "skeleton/describer.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -9,8 +11,6 @@
 #include <set>
 #include <sstream>
 #include <unordered_map>
-
-#include <yaml-cpp/yaml.h>
 
 namespace anyrig {
 namespace {
@@ -85,16 +85,19 @@ std::vector<std::string> Tokenize(const std::string& raw) {
 
 const std::set<std::string>& Vocabulary() {
   static const std::set<std::string> kWords = {
-      "tongue", "jaw", "mouth", "teeth", "chin", "lip", "eye", "eyeball", "eyelid", "ear",
-      "head", "face", "skull", "facial", "neck", "lowerneck", "upperneck", "tail", "sting",
-      "stinger", "wing", "fin", "flipper", "breast", "belly", "ribs", "spine", "chest",
-      "torso", "abdomen", "waist", "pelvis", "hips", "hip", "body", "thorax", "lowerback",
-      "upperback", "trunk", "shoulders", "back", "arm", "forearm", "upperarm", "shoulder",
-      "shldr", "clavicle", "collar", "elbow", "humerus", "radius", "ulna", "hand", "palm",
-      "wrist", "leg", "upleg", "thigh", "shin", "calf", "knee", "femur", "tibia", "fibula",
-      "hipjoint", "buttock", "foot", "feet", "ankle", "hoof", "heel", "paw", "toe", "toes",
-      "toebase", "thumb", "index", "ring", "pinky", "little", "finger", "fingers",
-      "fingerbase", "twist", "share", "helper"};
+      "tongue",  "jaw",       "mouth",     "teeth",  "chin",      "lip",        "eye",
+      "eyeball", "eyelid",    "ear",       "head",   "face",      "skull",      "facial",
+      "neck",    "lowerneck", "upperneck", "tail",   "sting",     "stinger",    "wing",
+      "fin",     "flipper",   "breast",    "belly",  "ribs",      "spine",      "chest",
+      "torso",   "abdomen",   "waist",     "pelvis", "hips",      "hip",        "body",
+      "thorax",  "lowerback", "upperback", "trunk",  "shoulders", "back",       "arm",
+      "forearm", "upperarm",  "shoulder",  "shldr",  "clavicle",  "collar",     "elbow",
+      "humerus", "radius",    "ulna",      "hand",   "palm",      "wrist",      "leg",
+      "upleg",   "thigh",     "shin",      "calf",   "knee",      "femur",      "tibia",
+      "fibula",  "hipjoint",  "buttock",   "foot",   "feet",      "ankle",      "hoof",
+      "heel",    "paw",       "toe",       "toes",   "toebase",   "thumb",      "index",
+      "ring",    "pinky",     "little",    "finger", "fingers",   "fingerbase", "twist",
+      "share",   "helper"};
   return kWords;
 }
 
@@ -131,9 +134,9 @@ NameInfo AnalyzeName(const std::string& name) {
   bool has_leg_word = false;
   for (const std::string& t : tk) {
     if (std::isdigit(static_cast<unsigned char>(t[0]))) has_number = true;
-    if (In(t, {"leg", "upleg", "thigh", "shin", "calf", "knee", "femur", "tibia", "fibula",
-               "hipjoint", "buttock", "foot", "feet", "ankle", "hoof", "heel", "toe", "toes",
-               "toebase"})) {
+    if (In(t,
+           {"leg", "upleg", "thigh", "shin", "calf", "knee", "femur", "tibia", "fibula", "hipjoint",
+            "buttock", "foot", "feet", "ankle", "hoof", "heel", "toe", "toes", "toebase"})) {
       has_leg_word = true;
     }
   }
@@ -141,10 +144,10 @@ NameInfo AnalyzeName(const std::string& name) {
   int first_limb_word = static_cast<int>(tk.size());
   for (size_t i = 0; i < tk.size(); ++i) {
     const std::string& t = tk[i];
-    const bool arm = In(t, {"arm", "forearm", "upperarm", "shoulder", "shldr", "clavicle",
-                            "collar", "elbow", "humerus", "radius", "ulna", "hand", "palm",
-                            "wrist", "thumb", "index", "ring", "pinky", "little", "finger",
-                            "fingers", "fingerbase"});
+    const bool arm = In(
+        t, {"arm",     "forearm", "upperarm", "shoulder", "shldr",   "clavicle",  "collar", "elbow",
+            "humerus", "radius",  "ulna",     "hand",     "palm",    "wrist",     "thumb",  "index",
+            "ring",    "pinky",   "little",   "finger",   "fingers", "fingerbase"});
     const bool leg = In(t, {"leg", "upleg", "thigh", "shin", "calf", "knee", "femur", "tibia",
                             "fibula", "hipjoint", "buttock", "foot", "feet", "ankle", "hoof",
                             "heel", "toe", "toes", "toebase"}) ||
@@ -229,8 +232,8 @@ NameInfo AnalyzeName(const std::string& name) {
     info.level = ChainLevel::kTip;
   } else if (any({"hand", "palm", "wrist", "foot", "feet", "ankle", "hoof", "paw", "heel"})) {
     info.level = ChainLevel::kDistal;
-  } else if (any({"lower", "low", "forearm", "shin", "calf", "knee", "elbow", "tibia",
-                  "radius", "ulna"})) {
+  } else if (any({"lower", "low", "forearm", "shin", "calf", "knee", "elbow", "tibia", "radius",
+                  "ulna"})) {
     info.level = ChainLevel::kMiddle;
   } else if (any({"upper", "up", "upperarm", "upleg", "thigh", "humerus", "femur", "shldr"})) {
     info.level = ChainLevel::kProximal;
@@ -246,10 +249,10 @@ NameInfo AnalyzeName(const std::string& name) {
 // ---------------------------------------------------------------------------------------------
 
 struct Limb {
-  int top = -1;              // first joint of the limb; its parent is on the trunk
-  int side = 0;              // +1 left, -1 right
-  std::vector<int> joints;   // the top's subtree, index order
-  bool named_side = false;   // some joint name states the side
+  int top = -1;             // first joint of the limb; its parent is on the trunk
+  int side = 0;             // +1 left, -1 right
+  std::vector<int> joints;  // the top's subtree, index order
+  bool named_side = false;  // some joint name states the side
   BodyPart part = BodyPart::kAppendage;
   int pair = 0;
   bool reaches_ground = false;
@@ -292,10 +295,10 @@ class Analysis {
   std::vector<std::vector<int>> subtree_;  // [J] joints of each subtree, index order
   std::vector<double> subtree_low_;        // [J] lowest y of the subtree, End Sites included
   std::vector<NameInfo> names_;
-  std::vector<int> geo_side_;              // [J] +1, -1, 0 from the sign of x
+  std::vector<int> geo_side_;  // [J] +1, -1, 0 from the sign of x
   double height_ = 1.0, size_ = 1.0, ground_ = 0.0;
   std::vector<Limb> limbs_;
-  std::vector<int> limb_of_;               // [J] index into limbs_ or -1 (trunk)
+  std::vector<int> limb_of_;  // [J] index into limbs_ or -1 (trunk)
   std::vector<JointDescription> out_;
   int head_ = -1;
   std::vector<bool> carries_front_, carries_hind_;  // [J] front / hind limbs attach here
@@ -395,9 +398,9 @@ void Analysis::FindLimbs(int joint) {
       bool axial_name = true;
       for (int j : limb.joints) {
         const auto& p = names_[j].part;
-        axial_name &= p && (*p == BodyPart::kTail || *p == BodyPart::kSpine ||
-                            *p == BodyPart::kNeck || *p == BodyPart::kHead ||
-                            *p == BodyPart::kJaw || *p == BodyPart::kTongue);
+        axial_name &=
+            p && (*p == BodyPart::kTail || *p == BodyPart::kSpine || *p == BodyPart::kNeck ||
+                  *p == BodyPart::kHead || *p == BodyPart::kJaw || *p == BodyPart::kTongue);
       }
       if (limb.named_side || (!axial_name && HasMirror(limb))) {
         for (int j : limb.joints) limb_of_[j] = static_cast<int>(limbs_.size());
@@ -418,8 +421,8 @@ void Analysis::ClassifyLimbs() {
     limb.reaches_ground = limb.lowest_y <= ground_band;
     const int j = limb.top;
     // A foot-named bone hanging off the root is a target wherever the rest pose puts it.
-    limb.ground_target = limb.joints.size() == 1 && children_[j].empty() &&
-                         sk_.parents[j] == 0 && names_[j].limb != LimbWord::kArm &&
+    limb.ground_target = limb.joints.size() == 1 && children_[j].empty() && sk_.parents[j] == 0 &&
+                         names_[j].limb != LimbWord::kArm &&
                          (names_[j].ground_word || (!names_[j].part && pos_[j].y() <= ground_band));
   }
   for (size_t t = 0; t < limbs_.size(); ++t) {
@@ -750,8 +753,7 @@ std::vector<int> Analysis::MainChain(const Limb& limb) const {
     int best = next[0];
     for (int c : next) {
       const bool c_digit = names_[c].digit, b_digit = names_[best].digit;
-      if ((c_digit != b_digit && !c_digit) ||
-          (c_digit == b_digit && height[c] > height[best])) {
+      if ((c_digit != b_digit && !c_digit) || (c_digit == b_digit && height[c] > height[best])) {
         best = c;
       }
     }
@@ -813,8 +815,8 @@ void Analysis::AssignLimbLevels(const Limb& limb, const std::vector<int>& chain,
     } else if (hint && *hint > ChainLevel::kBase && *hint < ChainLevel::kDistal) {
       levels[i] = *hint;
     } else {
-      levels[i] = levels[i - 1] < ChainLevel::kProximal ? ChainLevel::kProximal
-                                                        : ChainLevel::kMiddle;
+      levels[i] =
+          levels[i - 1] < ChainLevel::kProximal ? ChainLevel::kProximal : ChainLevel::kMiddle;
     }
     // Along the chain the level never goes back, and only one joint is proximal.
     if (i > 0 && i < end && levels[i] <= levels[i - 1] && levels[i - 1] >= ChainLevel::kProximal) {
@@ -854,7 +856,8 @@ void Analysis::AssignLimbLevels(const Limb& limb, const std::vector<int>& chain,
     JointDescription& d = out_[j];
     if (d.segment != LimbSegment::kDigit) continue;
     const int p = sk_.parents[j];
-    const bool continues = p >= 0 && out_[p].segment == LimbSegment::kDigit && limb_of_[p] == limb_of_[j];
+    const bool continues =
+        p >= 0 && out_[p].segment == LimbSegment::kDigit && limb_of_[p] == limb_of_[j];
     d.digit = names_[j].digit_index ? names_[j].digit_index : (continues ? out_[p].digit : 0);
     index[j] = continues && out_[p].digit == d.digit ? index[p] + 1 : 0;
   }
@@ -876,8 +879,8 @@ void Analysis::AssignLimbLevels(const Limb& limb, const std::vector<int>& chain,
 
 std::string Analysis::Role(int j) const {
   const JointDescription& d = out_[j];
-  const bool leg = d.part == BodyPart::kFrontLeg || d.part == BodyPart::kHindLeg ||
-                   d.part == BodyPart::kLegPair;
+  const bool leg =
+      d.part == BodyPart::kFrontLeg || d.part == BodyPart::kHindLeg || d.part == BodyPart::kLegPair;
   if (d.segment == LimbSegment::kGroundTarget) {
     return "it marks where the limb's end meets the ground";
   }
@@ -1005,9 +1008,9 @@ std::vector<JointDescription> Analysis::Run() {
       AssignLimbLevels(limb, chains[i], 2 * votes.first >= votes.second);
     }
   }
-  for (BodyPart p : {BodyPart::kTail, BodyPart::kTongue, BodyPart::kJaw, BodyPart::kEar,
-                     BodyPart::kEye, BodyPart::kWing, BodyPart::kFin, BodyPart::kSoftTissue,
-                     BodyPart::kAppendage}) {
+  for (BodyPart p :
+       {BodyPart::kTail, BodyPart::kTongue, BodyPart::kJaw, BodyPart::kEar, BodyPart::kEye,
+        BodyPart::kWing, BodyPart::kFin, BodyPart::kSoftTissue, BodyPart::kAppendage}) {
     AssignRunLevels(p, false);
     AssignRunLevels(p, true);
   }
@@ -1068,44 +1071,70 @@ const char* JointSideName(JointSide side) {
 
 const char* BodyPartName(BodyPart part) {
   switch (part) {
-    case BodyPart::kRoot: return "root";
-    case BodyPart::kSpine: return "spine";
-    case BodyPart::kNeck: return "neck";
-    case BodyPart::kHead: return "head";
-    case BodyPart::kJaw: return "jaw";
-    case BodyPart::kTongue: return "tongue";
-    case BodyPart::kEye: return "eye";
-    case BodyPart::kEar: return "ear";
-    case BodyPart::kTail: return "tail";
-    case BodyPart::kArm: return "arm";
-    case BodyPart::kFrontLeg: return "front leg";
-    case BodyPart::kHindLeg: return "hind leg";
-    case BodyPart::kLegPair: return "leg pair";
-    case BodyPart::kWing: return "wing";
-    case BodyPart::kFin: return "fin";
-    case BodyPart::kSoftTissue: return "soft tissue";
-    case BodyPart::kAppendage: return "appendage";
+    case BodyPart::kRoot:
+      return "root";
+    case BodyPart::kSpine:
+      return "spine";
+    case BodyPart::kNeck:
+      return "neck";
+    case BodyPart::kHead:
+      return "head";
+    case BodyPart::kJaw:
+      return "jaw";
+    case BodyPart::kTongue:
+      return "tongue";
+    case BodyPart::kEye:
+      return "eye";
+    case BodyPart::kEar:
+      return "ear";
+    case BodyPart::kTail:
+      return "tail";
+    case BodyPart::kArm:
+      return "arm";
+    case BodyPart::kFrontLeg:
+      return "front leg";
+    case BodyPart::kHindLeg:
+      return "hind leg";
+    case BodyPart::kLegPair:
+      return "leg pair";
+    case BodyPart::kWing:
+      return "wing";
+    case BodyPart::kFin:
+      return "fin";
+    case BodyPart::kSoftTissue:
+      return "soft tissue";
+    case BodyPart::kAppendage:
+      return "appendage";
   }
   return "appendage";
 }
 
 const char* ChainLevelName(ChainLevel level) {
   switch (level) {
-    case ChainLevel::kBase: return "base";
-    case ChainLevel::kProximal: return "proximal";
-    case ChainLevel::kMiddle: return "middle";
-    case ChainLevel::kDistal: return "distal";
-    case ChainLevel::kTip: return "tip";
+    case ChainLevel::kBase:
+      return "base";
+    case ChainLevel::kProximal:
+      return "proximal";
+    case ChainLevel::kMiddle:
+      return "middle";
+    case ChainLevel::kDistal:
+      return "distal";
+    case ChainLevel::kTip:
+      return "tip";
   }
   return "middle";
 }
 
 const char* LimbSegmentName(LimbSegment segment) {
   switch (segment) {
-    case LimbSegment::kMain: return "main";
-    case LimbSegment::kDigit: return "digit";
-    case LimbSegment::kHelper: return "helper";
-    case LimbSegment::kGroundTarget: return "ground target";
+    case LimbSegment::kMain:
+      return "main";
+    case LimbSegment::kDigit:
+      return "digit";
+    case LimbSegment::kHelper:
+      return "helper";
+    case LimbSegment::kGroundTarget:
+      return "ground target";
   }
   return "main";
 }
@@ -1135,8 +1164,8 @@ std::optional<LimbSegment> ParseLimbSegment(const std::string& w) {
 
 std::string ComposeDescriptionText(const JointDescription& d) {
   const std::string side = JointSideName(d.side);
-  const std::string where = d.side == JointSide::kCenter ? "on the body's center line"
-                                                         : "on the " + side + " side";
+  const std::string where =
+      d.side == JointSide::kCenter ? "on the body's center line" : "on the " + side + " side";
   const std::string level = ChainLevelName(d.level);
   const std::string limb = LimbNoun(d);
   std::string subject;
@@ -1148,8 +1177,9 @@ std::string ComposeDescriptionText(const JointDescription& d) {
         break;
       case LimbSegment::kDigit:
         if (d.digit >= 1 && d.digit <= 5) {
-          const char* at = d.level == ChainLevel::kBase ? "base"
-                           : (d.level == ChainLevel::kTip ? "tip" : "middle");
+          const char* at = d.level == ChainLevel::kBase
+                               ? "base"
+                               : (d.level == ChainLevel::kTip ? "tip" : "middle");
           subject = std::string(at) + " of the " + Ordinal(d.digit) + " digit of the " + owner;
         } else {
           subject = "digit at the end of the " + owner;
@@ -1168,9 +1198,12 @@ std::string ComposeDescriptionText(const JointDescription& d) {
   auto run = [&](const std::string& bare_noun) {
     const std::string noun = owner_side + bare_noun;
     switch (d.level) {
-      case ChainLevel::kBase: return "base of the " + noun;
-      case ChainLevel::kTip: return "tip of the " + noun;
-      default: return level + " segment of the " + noun;
+      case ChainLevel::kBase:
+        return "base of the " + noun;
+      case ChainLevel::kTip:
+        return "tip of the " + noun;
+      default:
+        return level + " segment of the " + noun;
     }
   };
   switch (d.part) {
@@ -1225,7 +1258,10 @@ std::string ComposeDescriptionText(const JointDescription& d) {
   }
   if (d.side != JointSide::kCenter) {
     switch (d.part) {
-      case BodyPart::kRoot: case BodyPart::kSpine: case BodyPart::kNeck: case BodyPart::kHead:
+      case BodyPart::kRoot:
+      case BodyPart::kSpine:
+      case BodyPart::kNeck:
+      case BodyPart::kHead:
         return subject + ", " + where + ", " + d.role;
       default:
         return subject + ", " + d.role;  // "tip of the left ear": the side is in the noun

@@ -7,12 +7,11 @@
 // WriteDescriptionsYaml produces.
 #pragma once
 
+#include <Eigen/Core>
 #include <map>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skeleton/skeleton.h"
 #include "skeleton/status.h"
@@ -24,23 +23,23 @@ enum class JointSide { kCenter, kLeft, kRight };
 // What the joint belongs to. Front limbs are one family whether they reach the ground or not
 // (an arm and a foreleg share the words "front limb"); likewise hind limbs.
 enum class BodyPart {
-  kRoot,          // joint 0: carries the whole body's position and heading
-  kSpine,         // pelvis, back, chest, body segments of limbless or swimming bodies
+  kRoot,   // joint 0: carries the whole body's position and heading
+  kSpine,  // pelvis, back, chest, body segments of limbless or swimming bodies
   kNeck,
   kHead,
-  kJaw,           // jaw, mouth, teeth
+  kJaw,  // jaw, mouth, teeth
   kTongue,
   kEye,
   kEar,
-  kTail,          // tail, stinger, rear body segments behind the hind limbs
-  kArm,           // front limb that does not carry the body (upright bodies, small forelimbs)
-  kFrontLeg,      // front limb that carries the body
-  kHindLeg,       // hind limb (the legs of an upright body too)
-  kLegPair,       // legs of a body with three or more pairs, numbered front to back
+  kTail,      // tail, stinger, rear body segments behind the hind limbs
+  kArm,       // front limb that does not carry the body (upright bodies, small forelimbs)
+  kFrontLeg,  // front limb that carries the body
+  kHindLeg,   // hind limb (the legs of an upright body too)
+  kLegPair,   // legs of a body with three or more pairs, numbered front to back
   kWing,
-  kFin,           // fin or flipper
-  kSoftTissue,    // breast, belly and other secondary-motion joints
-  kAppendage,     // anything the rules cannot place further
+  kFin,         // fin or flipper
+  kSoftTissue,  // breast, belly and other secondary-motion joints
+  kAppendage,   // anything the rules cannot place further
 };
 
 // Level along the joint's chain, from where the chain leaves the body to its free end.
@@ -48,9 +47,9 @@ enum class ChainLevel { kBase, kProximal, kMiddle, kDistal, kTip };
 
 // Where inside its limb the joint sits.
 enum class LimbSegment {
-  kMain,    // on the limb's main chain
-  kDigit,   // a finger, toe or thumb chain beyond the distal segment
-  kHelper,  // twist or share helper bone that follows the main chain
+  kMain,          // on the limb's main chain
+  kDigit,         // a finger, toe or thumb chain beyond the distal segment
+  kHelper,        // twist or share helper bone that follows the main chain
   kGroundTarget,  // a single bone the animation plants on the ground for the limb (IK target)
 };
 
@@ -116,7 +115,7 @@ struct JointDescriptionOverride {
 };
 
 struct DescriptionOverrides {
-  std::string source;  // file name, used in error messages
+  std::string source;                                      // file name, used in error messages
   std::map<std::string, JointDescriptionOverride> joints;  // by joint name
 };
 

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <random>
 #include <set>
 #include <sstream>
 #include <string>
@@ -150,18 +151,18 @@ TEST(DescriberTest, EngineNamingsReadLikeTheUnnamedRig) {
   // The same biped with Unreal-style and Mixamo-style names: names and geometry agree on every
   // side, part and level (a girdle bone is short, a thigh is not).
   const std::vector<std::string> unreal = {
-      "pelvis",     "spine_01",   "spine_02",   "neck_01",   "head",       "clavicle_l",
-      "upperarm_l", "lowerarm_l", "hand_l",     "clavicle_r", "upperarm_r", "lowerarm_r",
-      "hand_r",     "thigh_l",    "calf_l",     "foot_l",    "ball_l",     "thigh_r",
+      "pelvis",     "spine_01",   "spine_02", "neck_01",    "head",       "clavicle_l",
+      "upperarm_l", "lowerarm_l", "hand_l",   "clavicle_r", "upperarm_r", "lowerarm_r",
+      "hand_r",     "thigh_l",    "calf_l",   "foot_l",     "ball_l",     "thigh_r",
       "calf_r",     "foot_r",     "ball_r"};
   const std::vector<std::string> mixamo = {
-      "mixamorig:Hips",         "mixamorig:Spine",        "mixamorig:Spine1",
-      "mixamorig:Neck",         "mixamorig:Head",         "mixamorig:LeftShoulder",
-      "mixamorig:LeftArm",      "mixamorig:LeftForeArm",  "mixamorig:LeftHand",
+      "mixamorig:Hips",          "mixamorig:Spine",       "mixamorig:Spine1",
+      "mixamorig:Neck",          "mixamorig:Head",        "mixamorig:LeftShoulder",
+      "mixamorig:LeftArm",       "mixamorig:LeftForeArm", "mixamorig:LeftHand",
       "mixamorig:RightShoulder", "mixamorig:RightArm",    "mixamorig:RightForeArm",
-      "mixamorig:RightHand",    "mixamorig:LeftUpLeg",    "mixamorig:LeftLeg",
-      "mixamorig:LeftFoot",     "mixamorig:LeftToeBase",  "mixamorig:RightUpLeg",
-      "mixamorig:RightLeg",     "mixamorig:RightFoot",    "mixamorig:RightToeBase"};
+      "mixamorig:RightHand",     "mixamorig:LeftUpLeg",   "mixamorig:LeftLeg",
+      "mixamorig:LeftFoot",      "mixamorig:LeftToeBase", "mixamorig:RightUpLeg",
+      "mixamorig:RightLeg",      "mixamorig:RightFoot",   "mixamorig:RightToeBase"};
   const auto reference = UnnamedBiped().Describe();
   for (const auto& names : {unreal, mixamo}) {
     RigBuilder b = UnnamedBiped();
@@ -398,6 +399,30 @@ TEST(DescriberTest, NamedPartsOfHeadsWingsFinsAndTails) {
   EXPECT_EQ(of("Fin_R").part, BodyPart::kFin);
   EXPECT_EQ(of("Sting").part, BodyPart::kTail);
   EXPECT_EQ(of("Sting").level, ChainLevel::kTip);
+}
+
+TEST(DescriberTest, RandomTreesNeverBreakIt) {
+  std::mt19937 rng(1234);  // seeded: the same trees every run
+  std::uniform_real_distribution<double> coord(-1.0, 1.0);
+  const std::vector<std::string> words = {"Bone",  "Hand_L", "Foot_R",  "Tail",   "Head",  "Spine",
+                                          "Ear_L", "Wing_R", "LeftArm", "rThigh", "Fin_L", "Jaw"};
+  for (int trial = 0; trial < 200; ++trial) {
+    RigBuilder b;
+    const int joints = 1 + static_cast<int>(rng() % 60);
+    for (int j = 0; j < joints; ++j) {
+      const int parent = j == 0 ? -1 : static_cast<int>(rng() % j);
+      const Vector3d p = trial % 10 == 0 ? Vector3d::Zero()  // every joint at one point
+                                         : Vector3d(coord(rng), coord(rng), coord(rng));
+      b.Add(words[rng() % words.size()] + std::to_string(j), parent, p);
+    }
+    const auto d = b.Describe();
+    ASSERT_EQ(static_cast<int>(d.size()), joints);
+    for (const auto& x : d) {
+      ASSERT_FALSE(x.text.empty());
+      EXPECT_EQ(x.text.find("left") != std::string::npos, x.side == JointSide::kLeft) << x.text;
+      EXPECT_EQ(x.text.find("right") != std::string::npos, x.side == JointSide::kRight) << x.text;
+    }
+  }
 }
 
 TEST(DescriberTest, IsDeterministic) {
@@ -650,6 +675,25 @@ TEST(DescriberRealDataTest, NamedSidesAreNeverSwapped) {
     }
   }
   EXPECT_GT(checked, 700);  // 738 sided joints in pairs on the data of 2026-12
+}
+
+TEST(DescriberRealDataTest, LeftAndRightReadAlikeButForTheSide) {
+  REQUIRE_REAL_DATA();
+  for (const auto& r : RealRigs()) {
+    std::map<std::string, int> balance;  // text with the side word blanked: +1 left, -1 right
+    for (const auto& d : r.descriptions) {
+      std::string t = d.text;
+      for (const char* side : {"left", "right"}) {
+        const size_t at = t.find(side);
+        if (at != std::string::npos) t.replace(at, std::string(side).size(), "SIDE");
+      }
+      if (d.side == JointSide::kLeft) ++balance[t];
+      if (d.side == JointSide::kRight) --balance[t];
+    }
+    for (const auto& [text, count] : balance) {
+      EXPECT_EQ(count, 0) << r.name << ": \"" << text << "\" is not mirrored";
+    }
+  }
 }
 
 TEST(DescriberRealDataTest, FoxFrontPawReadsLikeHumanHand) {
