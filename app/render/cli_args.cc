@@ -56,13 +56,16 @@ Result<ParsedArgs> ParseArgs(const std::vector<std::string>& args, size_t first,
 }
 
 void PrintOptions(std::ostream& out, const std::vector<OptionSpec>& specs) {
-  for (const OptionSpec& s : specs) {
-    std::string left = "  " + (s.short_name.empty() ? "" : s.short_name + ", ") + s.name +
-                       (s.value_name.empty() ? "" : " " + s.value_name);
+  auto line = [&out](std::string left, const std::string& help) {
     if (left.size() < 24) left.resize(24, ' ');
-    out << left << " " << s.help << "\n";
+    out << left << " " << help << "\n";
+  };
+  for (const OptionSpec& s : specs) {
+    line("  " + (s.short_name.empty() ? "" : s.short_name + ", ") + s.name +
+             (s.value_name.empty() ? "" : " " + s.value_name),
+         s.help);
   }
-  out << "  -h, --help               show this help\n";
+  line("  -h, --help", "show this help");
 }
 
 }  // namespace anyrig::render

@@ -1,6 +1,7 @@
 #include "app/render/renderer.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -298,7 +299,7 @@ VideoLayout LayOutVideo(int width, int height, int count, bool has_title) {
 }
 
 void DrawVideoFrame(Image& image, const std::vector<Panel>& panels, const VideoLayout& layout,
-                    const std::string& title, double seconds, int frame_index, int frame_count) {
+                    const std::string& title, double seconds) {
   image.Fill(kBackground);
   const int s = layout.text_scale;
   for (size_t i = 0; i < panels.size(); ++i) {
@@ -321,8 +322,6 @@ void DrawVideoFrame(Image& image, const std::vector<Panel>& panels, const VideoL
     const std::string text = FitText(title, s, image.width - 4 * s);
     DrawText(image, (image.width - TextWidth(text, s)) / 2, 2 * s, text, s, kText);
   }
-  (void)frame_index;
-  (void)frame_count;
 }
 
 void DefaultVideoSize(const RenderOptions& options, int* width, int* height) {
@@ -393,7 +392,7 @@ Result<Image> RenderFrame(const std::vector<RenderClip>& clips, const RenderOpti
     FramePanel((*panels)[i], layout.panels[i].w, layout.panels[i].h);
   }
   Image image(width, height, kBackground);
-  DrawVideoFrame(image, *panels, layout, title, seconds, 0, 1);
+  DrawVideoFrame(image, *panels, layout, title, seconds);
   return image;
 }
 
@@ -485,7 +484,7 @@ Status RenderToFile(const std::vector<RenderClip>& clips, const RenderOptions& o
   if (!encoder.ok()) return encoder.status();
   Image image(width, height, kBackground);
   for (int k = 0; k < frames; ++k) {
-    DrawVideoFrame(image, panels, layout, title, k / fps, k, frames);
+    DrawVideoFrame(image, panels, layout, title, k / fps);
     Status added = (*encoder)->AddFrame(image);
     if (!added.ok()) return added;
   }
