@@ -213,9 +213,10 @@ const std::vector<OptionSpec>& InfoOptions() {
 }
 
 void InfoHelp(std::ostream& out) {
-  out << "usage: anyrig bvh info FILE [--joints]\n\n"
-         "Prints what a BVH file holds: joints, channels, frames, fps, duration, and the\n"
-         "tolerated quirks (as warnings on stderr).\n\noptions:\n";
+  out << "usage: anyrig bvh info FILE [--joints] [--profile YAML | --profiles DIR]\n\n"
+         "Prints what a BVH file holds (joints, channels, frames, fps, duration) and what the\n"
+         "canonical form makes of it (rig profile, height, up and forward axis, motion root).\n"
+         "Tolerated quirks of the file are warnings on stderr.\n\noptions:\n";
   PrintOptions(out, InfoOptions());
 }
 
@@ -253,8 +254,9 @@ int RunInfo(const std::vector<std::string>& args) {
       << sk.end_sites.size() << " End Sites)\n";
   out << "channels:      " << num_channels << " per frame; " << with_positions
       << " joints with position channels; rotation order";
-  for (const auto& [order, count] : orders)
+  for (const auto& [order, count] : orders) {
     out << " " << (order.empty() ? "none" : order) << " x" << count;
+  }
   out << "\n";
   out << "frames:        " << motion.num_frames
       << (motion.num_frames == 0 ? " (a rig without motion)" : "") << "\n";
