@@ -845,6 +845,7 @@ TEST(DescriberRealDataTest, ExampleOverrideFileAppliesToItsRig) {
 
 TEST(DescriberRealDataTest, DescribesEveryRigInMicroseconds) {
   REQUIRE_REAL_DATA();
+  ASSERT_FALSE(RealRigs().empty());  // read the files before the clock starts
   const auto t0 = std::chrono::steady_clock::now();
   int joints = 0;
   for (const auto& r : RealRigs()) {
