@@ -24,8 +24,9 @@ const std::vector<OptionSpec>& RenderSpecs() {
       {"--frames", "", "A:B", "source frames A..B-1 of each file (default: all)"},
       {"--fps", "", "N", "video frames per second (default: the fastest file's, at most 30)"},
       {"--size", "", "WxH", "image size (default: 640x360 video; 220x220 per sheet cell)"},
-      {"--view", "", "VIEW", "auto (three-quarter, default), front, side or top; relative to "
-                              "the way each character faces"},
+      {"--view", "", "VIEW",
+       "auto (three-quarter, default), front, side or top; relative to "
+       "the way each character faces"},
       {"--up", "", "AXIS", "vertical axis of the files: y (default) or z"},
       {"--title", "", "TEXT", "title (default: the first file's caption in a data manifest)"},
       {"--label", "", "TEXT", "panel label, once per file in order (default: file name)"},
@@ -36,7 +37,8 @@ const std::vector<OptionSpec>& RenderSpecs() {
 
 void PrintRenderHelp(std::ostream& out) {
   out << "usage: anyrig render IN.bvh [IN2.bvh ...] -o OUT.mp4|OUT.gif|OUT.png [options]\n\n"
-         "Draws each file as a stick figure (bones, joints, floor grid, shadow, root trail) with a\n"
+         "Draws each file as a stick figure (bones, joints, floor grid, shadow, root trail) with "
+         "a\n"
          "camera that follows it; several files become side-by-side panels (video) or rows\n"
          "(contact sheet). Video is encoded by ffmpeg ($ANYRIG_FFMPEG to choose another).\n\n"
          "options:\n";
@@ -65,7 +67,8 @@ int RunRender(const std::vector<std::string>& args) {
     return 2;
   };
   if (parsed->Has("--frames")) {
-    Status s = render::ParseFrameRange(parsed->Get("--frames"), &options.first_frame, &options.end_frame);
+    Status s =
+        render::ParseFrameRange(parsed->Get("--frames"), &options.first_frame, &options.end_frame);
     if (!s.ok()) return usage_error(s);
   }
   if (parsed->Has("--size")) {
@@ -128,13 +131,14 @@ int RunRender(const std::vector<std::string>& args) {
   }
   std::cerr << "anyrig render: wrote " << output << " (" << stats.frames << " frame"
             << (stats.frames == 1 ? "" : "s") << " in " << stats.seconds << " s";
-  if (stats.frames > 1 && stats.seconds > 0) std::cerr << ", " << stats.frames / stats.seconds << " fps";
+  if (stats.frames > 1 && stats.seconds > 0)
+    std::cerr << ", " << stats.frames / stats.seconds << " fps";
   std::cerr << ")\n";
   return 0;
 }
 
-const CommandRegistration kRender{"render", "stick-figure video (.mp4, .gif) or contact sheet (.png) of BVH files",
-                                  RunRender};
+const CommandRegistration kRender{
+    "render", "stick-figure video (.mp4, .gif) or contact sheet (.png) of BVH files", RunRender};
 
 }  // namespace
 }  // namespace anyrig::app

@@ -25,8 +25,9 @@ const std::vector<OptionSpec>& ViewSpecs() {
       {"--up", "", "AXIS", "vertical axis of the files: y (default) or z"},
       {"--title", "", "TEXT", "page title (default: the first file's caption in a data manifest)"},
       {"--label", "", "TEXT", "clip label, once per file in order (default: file name)"},
-      {"--three", "", "JS", "three.js bundle to inline (default: $ANYRIG_THREE_JS or "
-                            "third_party/npm/anyrig-three.js from scripts/prepare-viewer.sh)"},
+      {"--three", "", "JS",
+       "three.js bundle to inline (default: $ANYRIG_THREE_JS or "
+       "third_party/npm/anyrig-three.js from scripts/prepare-viewer.sh)"},
   };
   return specs;
 }
@@ -61,7 +62,8 @@ int RunView(const std::vector<std::string>& args) {
   };
   render::ViewerOptions options;
   if (parsed->Has("--frames")) {
-    Status s = render::ParseFrameRange(parsed->Get("--frames"), &options.first_frame, &options.end_frame);
+    Status s =
+        render::ParseFrameRange(parsed->Get("--frames"), &options.first_frame, &options.end_frame);
     if (!s.ok()) return usage_error(s);
   }
   if (parsed->Has("--fps")) {
@@ -108,7 +110,8 @@ int RunView(const std::vector<std::string>& args) {
   return 0;
 }
 
-const CommandRegistration kView{"view", "self-contained HTML page (three.js) that plays BVH files", RunView};
+const CommandRegistration kView{"view", "self-contained HTML page (three.js) that plays BVH files",
+                                RunView};
 
 }  // namespace
 }  // namespace anyrig::app

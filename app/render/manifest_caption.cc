@@ -24,8 +24,12 @@ bool ReadJsonString(const std::string& text, size_t& at, std::string* out) {
     }
     if (++at >= text.size()) return false;
     switch (text[at]) {
-      case 'n': out->push_back('\n'); break;
-      case 't': out->push_back('\t'); break;
+      case 'n':
+        out->push_back('\n');
+        break;
+      case 't':
+        out->push_back('\t');
+        break;
       case 'u': {
         // Captions are English; a non-ASCII code point becomes '?' (the font is ASCII).
         if (at + 4 >= text.size()) return false;
@@ -34,7 +38,8 @@ bool ReadJsonString(const std::string& text, size_t& at, std::string* out) {
         at += 4;
         break;
       }
-      default: out->push_back(text[at]);  // \" \\ \/ and the rest literally
+      default:
+        out->push_back(text[at]);  // \" \\ \/ and the rest literally
     }
   }
   return false;
@@ -65,7 +70,8 @@ bool FindStringValue(const std::string& line, const std::string& key, std::strin
 
 }  // namespace
 
-std::string CaptionFromManifest(const std::string& manifest_text, const std::string& relative_path) {
+std::string CaptionFromManifest(const std::string& manifest_text,
+                                const std::string& relative_path) {
   std::istringstream lines(manifest_text);
   std::string line, file, caption;
   while (std::getline(lines, line)) {

@@ -66,7 +66,8 @@ std::string EncodePng(const Image& image) {
   std::string header;
   PutU32(header, image.width);
   PutU32(header, image.height);
-  header += std::string("\x08\x02\x00\x00\x00", 5);  // 8 bits, RGB, deflate, no filter, no interlace
+  header +=
+      std::string("\x08\x02\x00\x00\x00", 5);  // 8 bits, RGB, deflate, no filter, no interlace
   PutChunk(out, "IHDR", header);
   PutChunk(out, "IDAT", packed);
   PutChunk(out, "IEND", "");
@@ -119,12 +120,23 @@ Result<Image> DecodePng(const std::string& bytes, const std::string& name) {
   }
   int channels = 0;
   switch (color_type) {
-    case 0: channels = 1; break;
-    case 2: channels = 3; break;
-    case 3: channels = 1; break;
-    case 4: channels = 2; break;
-    case 6: channels = 4; break;
-    default: return fail("unknown colour type " + std::to_string(color_type));
+    case 0:
+      channels = 1;
+      break;
+    case 2:
+      channels = 3;
+      break;
+    case 3:
+      channels = 1;
+      break;
+    case 4:
+      channels = 2;
+      break;
+    case 6:
+      channels = 4;
+      break;
+    default:
+      return fail("unknown colour type " + std::to_string(color_type));
   }
   const size_t stride = static_cast<size_t>(width) * channels;
   std::vector<unsigned char> raw((stride + 1) * height);
@@ -145,12 +157,23 @@ Result<Image> DecodePng(const std::string& bytes, const std::string& name) {
       const int c = i >= static_cast<size_t>(channels) ? prev[i - channels] : 0;
       int predicted = 0;
       switch (filter) {
-        case 0: predicted = 0; break;
-        case 1: predicted = a; break;
-        case 2: predicted = b; break;
-        case 3: predicted = (a + b) / 2; break;
-        case 4: predicted = PaethPredictor(a, b, c); break;
-        default: return fail("row " + std::to_string(y) + " has unknown filter " + std::to_string(filter));
+        case 0:
+          predicted = 0;
+          break;
+        case 1:
+          predicted = a;
+          break;
+        case 2:
+          predicted = b;
+          break;
+        case 3:
+          predicted = (a + b) / 2;
+          break;
+        case 4:
+          predicted = PaethPredictor(a, b, c);
+          break;
+        default:
+          return fail("row " + std::to_string(y) + " has unknown filter " + std::to_string(filter));
       }
       cur[i] = static_cast<unsigned char>(row[1 + i] + predicted);
     }
@@ -158,7 +181,8 @@ Result<Image> DecodePng(const std::string& bytes, const std::string& name) {
       const unsigned char* p = &cur[static_cast<size_t>(x) * channels];
       int r, g, b, alpha = 255;
       if (color_type == 3) {
-        if (static_cast<size_t>(p[0]) * 3 + 2 >= palette.size()) return fail("palette index out of range");
+        if (static_cast<size_t>(p[0]) * 3 + 2 >= palette.size())
+          return fail("palette index out of range");
         r = static_cast<unsigned char>(palette[p[0] * 3]);
         g = static_cast<unsigned char>(palette[p[0] * 3 + 1]);
         b = static_cast<unsigned char>(palette[p[0] * 3 + 2]);
@@ -172,8 +196,9 @@ Result<Image> DecodePng(const std::string& bytes, const std::string& name) {
         b = p[2];
         if (channels == 4) alpha = p[3];
       }
-      image.Blend(x, y, Rgb{static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(g),
-                            static_cast<std::uint8_t>(b)},
+      image.Blend(x, y,
+                  Rgb{static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(g),
+                      static_cast<std::uint8_t>(b)},
                   alpha / 255.0);
     }
     prev.swap(cur);

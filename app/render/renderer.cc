@@ -30,9 +30,12 @@ const Rgb kDivider{205, 205, 200};
 
 Rgb BoneColor(Side side) {
   switch (side) {
-    case Side::kLeft: return kLeft;
-    case Side::kRight: return kRight;
-    default: return kCenter;
+    case Side::kLeft:
+      return kLeft;
+    case Side::kRight:
+      return kRight;
+    default:
+      return kCenter;
   }
 }
 
@@ -53,10 +56,22 @@ Camera MakeCamera(View view, const Eigen::Vector2d& facing) {
   // Azimuth of the camera around the vertical, measured from the character's facing.
   double azimuth = 0.0, elevation = 0.0;
   switch (view) {
-    case View::kAuto: azimuth = 55.0; elevation = 22.0; break;
-    case View::kFront: azimuth = 0.0; elevation = 0.0; break;
-    case View::kSide: azimuth = 90.0; elevation = 0.0; break;
-    case View::kTop: azimuth = 0.0; elevation = 90.0; break;
+    case View::kAuto:
+      azimuth = 55.0;
+      elevation = 22.0;
+      break;
+    case View::kFront:
+      azimuth = 0.0;
+      elevation = 0.0;
+      break;
+    case View::kSide:
+      azimuth = 90.0;
+      elevation = 0.0;
+      break;
+    case View::kTop:
+      azimuth = 0.0;
+      elevation = 90.0;
+      break;
   }
   // Facing (x, z) as an angle around Y; the camera sits in front of the character, turned by
   // `azimuth` towards its left (+X for a character facing +Z).
@@ -64,7 +79,8 @@ Camera MakeCamera(View view, const Eigen::Vector2d& facing) {
   const double e = elevation * kPi / 180.0;
   Camera camera;
   camera.elevation = e;
-  const Eigen::Vector3d to_camera(std::cos(e) * std::sin(a), std::sin(e), std::cos(e) * std::cos(a));
+  const Eigen::Vector3d to_camera(std::cos(e) * std::sin(a), std::sin(e),
+                                  std::cos(e) * std::cos(a));
   camera.forward = -to_camera;
   camera.right = Eigen::Vector3d(std::cos(a), 0.0, -std::sin(a));
   camera.up = camera.right.cross(camera.forward).normalized();
@@ -82,9 +98,9 @@ struct Panel {
   const RenderClip* clip = nullptr;
   StickFigure figure;
   Camera camera;
-  std::vector<Eigen::Vector3d> targets;  // [T] smoothed floor point under the motion root
-  double scale = 1.0;                    // pixels per unit
-  double center_u = 0.0, center_v = 0.0; // camera-plane point drawn at the panel centre
+  std::vector<Eigen::Vector3d> targets;   // [T] smoothed floor point under the motion root
+  double scale = 1.0;                     // pixels per unit
+  double center_u = 0.0, center_v = 0.0;  // camera-plane point drawn at the panel centre
 
   double Duration() const { return figure.num_frames / figure.fps; }
   double FrameAt(double seconds) const {
@@ -181,7 +197,8 @@ void DrawFloor(Image& image, const Rect& rect, const Panel& panel, const Project
     return;
   }
   // Grid lines in the floor plane, fading with distance from the character.
-  const double visible = std::max(rect.w, rect.h) / panel.scale / std::max(0.3, std::sin(panel.camera.elevation));
+  const double visible =
+      std::max(rect.w, rect.h) / panel.scale / std::max(0.3, std::sin(panel.camera.elevation));
   const double radius = std::min(0.75 * visible, 14.0 * step);
   const Eigen::Vector3d& t = project.target;
   const double x0 = std::floor((t.x() - radius) / step) * step;
@@ -196,7 +213,8 @@ void DrawFloor(Image& image, const Rect& rect, const Panel& panel, const Project
         const double d = ((a + b) * 0.5 - t).norm() / radius;
         if (d >= 1.0) continue;
         const Eigen::Vector3d pa = project(a), pb = project(b);
-        DrawSegment(image, pa.x(), pa.y(), pb.x(), pb.y(), line, kGrid, 0.55 * (1.0 - d) * (1.0 - d));
+        DrawSegment(image, pa.x(), pa.y(), pb.x(), pb.y(), line, kGrid,
+                    0.55 * (1.0 - d) * (1.0 - d));
       }
     }
   }
@@ -204,7 +222,8 @@ void DrawFloor(Image& image, const Rect& rect, const Panel& panel, const Project
 
 void DrawPanel(Image& image, const Rect& rect, const Panel& panel, double frame) {
   const StickFigure& f = panel.figure;
-  const Projector project{panel, panel.TargetAt(frame), rect.x + rect.w * 0.5, rect.y + rect.h * 0.5};
+  const Projector project{panel, panel.TargetAt(frame), rect.x + rect.w * 0.5,
+                          rect.y + rect.h * 0.5};
   DrawFloor(image, rect, panel, project);
   const std::vector<Eigen::Vector3d> points = f.PointsAt(frame);
   const double figure_px = f.size * panel.scale;
@@ -243,14 +262,18 @@ void DrawPanel(Image& image, const Rect& rect, const Panel& panel, double frame)
   // Far bones first; far ones fade a little towards the background for depth.
   std::vector<int> order(f.bones.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-  auto bone_depth = [&](int i) { return screen[f.bones[i].first].z() + screen[f.bones[i].second].z(); };
-  std::sort(order.begin(), order.end(), [&](int x, int y) { return bone_depth(x) > bone_depth(y); });
+  auto bone_depth = [&](int i) {
+    return screen[f.bones[i].first].z() + screen[f.bones[i].second].z();
+  };
+  std::sort(order.begin(), order.end(),
+            [&](int x, int y) { return bone_depth(x) > bone_depth(y); });
   const double depth_span = std::max(depth_hi - depth_lo, 1e-9);
   for (int i : order) {
     const auto& [a, b] = f.bones[i];
     const double far = (0.5 * bone_depth(i) - depth_lo) / depth_span;
     const Rgb color = Mix(BoneColor(f.bone_sides[i]), kBackground, 0.35 * far);
-    DrawSegment(image, screen[a].x(), screen[a].y(), screen[b].x(), screen[b].y(), bone_radius, color);
+    DrawSegment(image, screen[a].x(), screen[a].y(), screen[b].x(), screen[b].y(), bone_radius,
+                color);
     FillDisc(image, screen[b].x(), screen[b].y(), dot_radius, Mix(color, kCenter, 0.3));
     FillDisc(image, screen[a].x(), screen[a].y(), dot_radius, Mix(color, kCenter, 0.3));
   }
@@ -258,7 +281,8 @@ void DrawPanel(Image& image, const Rect& rect, const Panel& panel, double frame)
   std::vector<bool> on_bone(f.num_points, false);
   for (const auto& [a, b] : f.bones) on_bone[a] = on_bone[b] = true;
   for (int p = 0; p < f.num_points; ++p) {
-    if (f.drawn[p] && !on_bone[p]) FillDisc(image, screen[p].x(), screen[p].y(), dot_radius, kCenter);
+    if (f.drawn[p] && !on_bone[p])
+      FillDisc(image, screen[p].x(), screen[p].y(), dot_radius, kCenter);
   }
 }
 
@@ -387,7 +411,8 @@ Result<Image> RenderFrame(const std::vector<RenderClip>& clips, const RenderOpti
   int width, height;
   DefaultVideoSize(options, &width, &height);
   const std::string title = Title(clips, options);
-  const VideoLayout layout = LayOutVideo(width, height, static_cast<int>(clips.size()), !title.empty());
+  const VideoLayout layout =
+      LayOutVideo(width, height, static_cast<int>(clips.size()), !title.empty());
   for (size_t i = 0; i < panels->size(); ++i) {
     FramePanel((*panels)[i], layout.panels[i].w, layout.panels[i].h);
   }
@@ -396,7 +421,8 @@ Result<Image> RenderFrame(const std::vector<RenderClip>& clips, const RenderOpti
   return image;
 }
 
-Result<Image> RenderContactSheet(const std::vector<RenderClip>& clips, const RenderOptions& options) {
+Result<Image> RenderContactSheet(const std::vector<RenderClip>& clips,
+                                 const RenderOptions& options) {
   auto prepared = PreparePanels(clips, options);
   if (!prepared.ok()) return prepared.status();
   std::vector<Panel>& panels = *prepared;
@@ -406,7 +432,8 @@ Result<Image> RenderContactSheet(const std::vector<RenderClip>& clips, const Ren
   // Each row: a header line (label and caption) over its cells.
   int cell_w = 220, cell_h = 220;
   if (options.width > 0) cell_w = std::max(16, options.width / columns);
-  const int scale_guess = TextScaleFor(std::max(cell_h, options.height > 0 ? options.height / rows : cell_h));
+  const int scale_guess =
+      TextScaleFor(std::max(cell_h, options.height > 0 ? options.height / rows : cell_h));
   const int s = std::max(1, std::min(scale_guess, 2));
   const int header_h = (kCellHeight + 3) * s;
   const int title_h = title.empty() || rows == 1 ? 0 : (kCellHeight + 3) * s;
@@ -423,12 +450,14 @@ Result<Image> RenderContactSheet(const std::vector<RenderClip>& clips, const Ren
     FramePanel(panel, cell_w, cell_h);
     const int top = title_h + row * (header_h + cell_h);
     std::string header = panel.clip->label;
-    const std::string caption = rows == 1 && !options.title.empty() ? options.title : panel.clip->caption;
+    const std::string caption =
+        rows == 1 && !options.title.empty() ? options.title : panel.clip->caption;
     if (!caption.empty()) header += ": " + caption;
     DrawText(image, 3 * s, top + 2 * s, FitText(header, s, width - 6 * s), s, kText);
     const int T = panel.figure.num_frames;
     for (int col = 0; col < columns; ++col) {
-      const int frame = columns == 1 ? 0 : static_cast<int>(std::lround(col * (T - 1.0) / (columns - 1)));
+      const int frame =
+          columns == 1 ? 0 : static_cast<int>(std::lround(col * (T - 1.0) / (columns - 1)));
       Image cell(cell_w, cell_h, kBackground);
       DrawPanel(cell, Rect{0, 0, cell_w, cell_h}, panel, frame);
       if (col > 0) FillRect(cell, 0, 0, 1, cell_h, kDivider);
@@ -447,11 +476,13 @@ Status RenderToFile(const std::vector<RenderClip>& clips, const RenderOptions& o
   auto finish = [&](int frames) {
     if (stats) {
       stats->frames = frames;
-      stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      stats->seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     }
   };
   std::string lower = path;
-  std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   if (lower.size() > 4 && lower.compare(lower.size() - 4, 4, ".png") == 0) {
     auto sheet = RenderContactSheet(clips, options);
     if (!sheet.ok()) return sheet.status();
@@ -478,8 +509,10 @@ Status RenderToFile(const std::vector<RenderClip>& clips, const RenderOptions& o
   }
   const int frames = std::max(1, static_cast<int>(std::lround(duration * fps)));
   const std::string title = Title(clips, options);
-  const VideoLayout layout = LayOutVideo(width, height, static_cast<int>(panels.size()), !title.empty());
-  for (size_t i = 0; i < panels.size(); ++i) FramePanel(panels[i], layout.panels[i].w, layout.panels[i].h);
+  const VideoLayout layout =
+      LayOutVideo(width, height, static_cast<int>(panels.size()), !title.empty());
+  for (size_t i = 0; i < panels.size(); ++i)
+    FramePanel(panels[i], layout.panels[i].w, layout.panels[i].h);
   auto encoder = VideoEncoder::Open(path, width, height, fps);
   if (!encoder.ok()) return encoder.status();
   Image image(width, height, kBackground);

@@ -18,8 +18,8 @@ namespace anyrig::render {
 // kAuto a three-quarter view from above, kFront at its face, kSide from its left, kTop above.
 enum class View { kAuto, kFront, kSide, kTop };
 
-Result<View> ParseView(const std::string& text);            // "auto", "front", "side", "top"
-Result<UpAxis> ParseUpAxis(const std::string& text);        // "y", "z"
+Result<View> ParseView(const std::string& text);      // "auto", "front", "side", "top"
+Result<UpAxis> ParseUpAxis(const std::string& text);  // "y", "z"
 // "WxH" with 16 <= W, H <= 8192.
 Status ParseSize(const std::string& text, int* width, int* height);
 // "a:b" (frames a..b-1), "a:" or ":b"; *end is -1 for open ranges.
@@ -33,19 +33,20 @@ struct RenderClip {
 };
 
 struct RenderOptions {
-  int width = 0;          // whole image; 0: 640x360 for video, 220 px square cells for sheets
+  int width = 0;  // whole image; 0: 640x360 for video, 220 px square cells for sheets
   int height = 0;
-  double fps = 0.0;       // video frames per second; 0: the fastest clip's, at most 30
-  int first_frame = 0;    // source frames [first_frame, end_frame) of every clip
-  int end_frame = -1;     // -1: to each clip's last frame
+  double fps = 0.0;     // video frames per second; 0: the fastest clip's, at most 30
+  int first_frame = 0;  // source frames [first_frame, end_frame) of every clip
+  int end_frame = -1;   // -1: to each clip's last frame
   View view = View::kAuto;
   UpAxis up = UpAxis::kY;
-  std::string title;      // empty: the first clip's caption
-  int sheet_frames = 6;   // contact sheet: frames per clip, evenly spaced
+  std::string title;     // empty: the first clip's caption
+  int sheet_frames = 6;  // contact sheet: frames per clip, evenly spaced
 };
 
 // Contact sheet: one row per clip, `sheet_frames` cells each.
-Result<Image> RenderContactSheet(const std::vector<RenderClip>& clips, const RenderOptions& options);
+Result<Image> RenderContactSheet(const std::vector<RenderClip>& clips,
+                                 const RenderOptions& options);
 
 // One video frame at `seconds` from the start of the range (panels side by side).
 Result<Image> RenderFrame(const std::vector<RenderClip>& clips, const RenderOptions& options,

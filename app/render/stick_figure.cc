@@ -16,8 +16,8 @@ std::vector<std::string> NameWords(const std::string& name) {
   for (size_t i = 0; i < name.size(); ++i) {
     const unsigned char c = name[i];
     const bool letter = std::isalpha(c);
-    const bool boundary = letter && std::isupper(c) && i > 0 &&
-                          std::islower(static_cast<unsigned char>(name[i - 1]));
+    const bool boundary =
+        letter && std::isupper(c) && i > 0 && std::islower(static_cast<unsigned char>(name[i - 1]));
     if (!letter || boundary) {
       if (!word.empty()) words.push_back(word);
       word.clear();
@@ -64,8 +64,8 @@ Result<StickFigure> BuildStickFigure(const Skeleton& skeleton, const Motion& mot
     const int end = end_frame < 0 ? motion.num_frames : std::min(end_frame, motion.num_frames);
     if (first_frame < 0 || first_frame >= end) {
       return Status::Error("frame range " + std::to_string(first_frame) + ":" +
-                           (end_frame < 0 ? "" : std::to_string(end_frame)) + " is empty (clip has " +
-                           std::to_string(motion.num_frames) + " frames)");
+                           (end_frame < 0 ? "" : std::to_string(end_frame)) +
+                           " is empty (clip has " + std::to_string(motion.num_frames) + " frames)");
     }
     clip.fps = motion.fps;
     clip.num_joints = J;
@@ -84,8 +84,10 @@ Result<StickFigure> BuildStickFigure(const Skeleton& skeleton, const Motion& mot
   const int T = figure.num_frames, P = figure.num_points;
   figure.points.resize(static_cast<size_t>(T) * P);
   for (int t = 0; t < T; ++t) {
-    for (int j = 0; j < J; ++j) figure.points[static_cast<size_t>(t) * P + j] = ToYUp(world.position(t, j), up);
-    for (int e = 0; e < E; ++e) figure.points[static_cast<size_t>(t) * P + J + e] = ToYUp(world.end_site(t, e), up);
+    for (int j = 0; j < J; ++j)
+      figure.points[static_cast<size_t>(t) * P + j] = ToYUp(world.position(t, j), up);
+    for (int e = 0; e < E; ++e)
+      figure.points[static_cast<size_t>(t) * P + J + e] = ToYUp(world.end_site(t, e), up);
   }
 
   // Motion root: the first joint whose translation moves. Its static ancestors (Bandai's
@@ -133,8 +135,8 @@ Result<StickFigure> BuildStickFigure(const Skeleton& skeleton, const Motion& mot
     return true;
   };
   if (skeleton.Children(0).size() > 1) {
-    above_root[0] = J > 2 && clip.num_frames > 1 && motion_root != 0 && !root_has_end_site &&
-                    root_static();
+    above_root[0] =
+        J > 2 && clip.num_frames > 1 && motion_root != 0 && !root_has_end_site && root_static();
   }
 
   std::vector<Side> joint_side(J, Side::kCenter);
@@ -148,7 +150,8 @@ Result<StickFigure> BuildStickFigure(const Skeleton& skeleton, const Motion& mot
   // A bone is drawn if it has length in some frame (zero OFFSETs make dots on dots).
   auto has_length = [&](int a, int b) {
     for (int t = 0; t < T; t += std::max(1, T / 16)) {
-      if ((figure.point(t, a) - figure.point(t, b)).norm() > 1e-6 * std::max(scale, 1e-9)) return true;
+      if ((figure.point(t, a) - figure.point(t, b)).norm() > 1e-6 * std::max(scale, 1e-9))
+        return true;
     }
     return false;
   };

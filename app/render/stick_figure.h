@@ -3,11 +3,10 @@
 // direction the character faces. Built once per clip from Skeleton + Motion.
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skeleton/skeleton.h"
 #include "skeleton/status.h"
@@ -25,15 +24,15 @@ enum class UpAxis { kY, kZ };
 struct StickFigure {
   double fps = 30.0;
   int num_frames = 0;
-  int num_points = 0;                          // P = joints + End Sites
-  std::vector<Eigen::Vector3d> points;         // [T*P], Y up
-  std::vector<std::pair<int, int>> bones;      // point indices (parent, child), non-degenerate
-  std::vector<Side> bone_sides;                // [bones]
-  std::vector<bool> drawn;                     // [P] points shown as joint dots
-  int root_point = 0;                          // the motion root: its floor trace is the trail
-  double ground = 0.0;                         // floor height (y)
-  double size = 1.0;                           // typical extent of the figure (bounding box diagonal)
-  Eigen::Vector2d facing{0.0, 1.0};            // (x, z) unit direction the character faces
+  int num_points = 0;                      // P = joints + End Sites
+  std::vector<Eigen::Vector3d> points;     // [T*P], Y up
+  std::vector<std::pair<int, int>> bones;  // point indices (parent, child), non-degenerate
+  std::vector<Side> bone_sides;            // [bones]
+  std::vector<bool> drawn;                 // [P] points shown as joint dots
+  int root_point = 0;                      // the motion root: its floor trace is the trail
+  double ground = 0.0;                     // floor height (y)
+  double size = 1.0;                       // typical extent of the figure (bounding box diagonal)
+  Eigen::Vector2d facing{0.0, 1.0};        // (x, z) unit direction the character faces
 
   const Eigen::Vector3d& point(int t, int p) const {
     return points[static_cast<size_t>(t) * num_points + p];

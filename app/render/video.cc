@@ -25,7 +25,8 @@ std::string LowerExtension(const std::string& path) {
   const size_t slash = path.find_last_of('/');
   if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
   std::string ext = path.substr(dot + 1);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return ext;
 }
 
@@ -73,17 +74,18 @@ Result<std::unique_ptr<VideoEncoder>> VideoEncoder::Open(const std::string& path
   char rate[32];
   std::snprintf(rate, sizeof(rate), "%.6g", fps);
   const std::string size = std::to_string(width) + "x" + std::to_string(height);
-  std::vector<std::string> args = {FfmpegProgram(), "-nostdin", "-hide_banner", "-loglevel", "error",
-                                   "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", size,
-                                   "-r", rate, "-i", "pipe:0"};
+  std::vector<std::string> args = {
+      FfmpegProgram(), "-nostdin", "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo",
+      "-pix_fmt",      "rgb24",    "-s",           size,        "-r",    rate, "-i", "pipe:0"};
   if (*format == VideoFormat::kMp4) {
     args.insert(args.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf", "20", "-pix_fmt",
                              "yuv420p", "-movflags", "+faststart", "-f", "mp4"});
   } else {
     // One palette for the whole clip (renders have few colours), no dithering noise.
-    args.insert(args.end(), {"-filter_complex",
-                             "split[a][b];[a]palettegen=max_colors=64[p];[b][p]paletteuse=dither=none",
-                             "-loop", "0", "-f", "gif"});
+    args.insert(args.end(),
+                {"-filter_complex",
+                 "split[a][b];[a]palettegen=max_colors=64[p];[b][p]paletteuse=dither=none", "-loop",
+                 "0", "-f", "gif"});
   }
   args.push_back(encoder->temporary_);
 

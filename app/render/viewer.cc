@@ -259,11 +259,20 @@ std::string EscapeHtml(const std::string& text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -286,20 +295,23 @@ Result<std::string> ViewerClipJson(const RenderClip& clip, const ViewerOptions& 
   const int frames = std::max(1, static_cast<int>(std::lround(f.num_frames * fps / f.fps)));
   // Positions as integers in units of size / 10^4 (floor at 0): compact and exact enough.
   const double quantum = f.size * 1e-4;
-  std::string json = "{\"label\":" + JsonString(clip.label) + ",\"caption\":" + JsonString(clip.caption) +
-                     ",\"fps\":" + Number(fps) + ",\"frames\":" + std::to_string(frames) +
-                     ",\"joints\":" + std::to_string(clip.skeleton.num_joints()) +
-                     ",\"points\":" + std::to_string(f.num_points) + ",\"root\":" + std::to_string(f.root_point) +
-                     ",\"size\":1,\"quantum\":" + Number(quantum / f.size) + ",\"bones\":[";
+  std::string json =
+      "{\"label\":" + JsonString(clip.label) + ",\"caption\":" + JsonString(clip.caption) +
+      ",\"fps\":" + Number(fps) + ",\"frames\":" + std::to_string(frames) +
+      ",\"joints\":" + std::to_string(clip.skeleton.num_joints()) +
+      ",\"points\":" + std::to_string(f.num_points) + ",\"root\":" + std::to_string(f.root_point) +
+      ",\"size\":1,\"quantum\":" + Number(quantum / f.size) + ",\"bones\":[";
   for (size_t i = 0; i < f.bones.size(); ++i) {
-    json += (i ? ",[" : "[") + std::to_string(f.bones[i].first) + "," + std::to_string(f.bones[i].second) + "]";
+    json += (i ? ",[" : "[") + std::to_string(f.bones[i].first) + "," +
+            std::to_string(f.bones[i].second) + "]";
   }
   json += "],\"sides\":[";
   for (size_t i = 0; i < f.bone_sides.size(); ++i) {
     json += (i ? "," : "") + std::to_string(static_cast<int>(f.bone_sides[i]));
   }
   json += "],\"drawn\":[";
-  for (int p = 0; p < f.num_points; ++p) json += (p ? "," : "") + std::string(f.drawn[p] ? "1" : "0");
+  for (int p = 0; p < f.num_points; ++p)
+    json += (p ? "," : "") + std::string(f.drawn[p] ? "1" : "0");
   json += "],\"positions\":[";
   std::string numbers;
   numbers.reserve(static_cast<size_t>(frames) * f.num_points * 3 * 6);
@@ -317,13 +329,16 @@ Result<std::string> ViewerClipJson(const RenderClip& clip, const ViewerOptions& 
   return json;
 }
 
-Result<std::string> BuildViewerPage(const std::vector<RenderClip>& clips, const ViewerOptions& options) {
+Result<std::string> BuildViewerPage(const std::vector<RenderClip>& clips,
+                                    const ViewerOptions& options) {
   if (clips.empty()) return Status::Error("nothing to view: no clips");
-  const std::string bundle_path = options.three_js.empty() ? DefaultThreeBundlePath() : options.three_js;
+  const std::string bundle_path =
+      options.three_js.empty() ? DefaultThreeBundlePath() : options.three_js;
   bool found = false;
   const std::string bundle = ReadText(bundle_path, &found);
   if (!found || bundle.empty()) {
-    return Status::Error(bundle_path + ": three.js bundle not found; run scripts/prepare-viewer.sh "
+    return Status::Error(bundle_path +
+                         ": three.js bundle not found; run scripts/prepare-viewer.sh "
                          "(or set ANYRIG_THREE_JS)");
   }
   std::string data = "window.ANYRIG_CLIPS = [";
@@ -338,23 +353,26 @@ Result<std::string> BuildViewerPage(const std::vector<RenderClip>& clips, const 
   page += "<div id=\"top\"><h1>" + EscapeHtml(title.empty() ? "anyrig view" : title) + "</h1>";
   for (const RenderClip& clip : clips) {
     page += "<div class=\"clip\">" + EscapeHtml(clip.label) +
-            (clip.caption.empty() || clip.caption == title ? "" : ": " + EscapeHtml(clip.caption)) + "</div>";
+            (clip.caption.empty() || clip.caption == title ? "" : ": " + EscapeHtml(clip.caption)) +
+            "</div>";
   }
-  page += "</div>\n<div id=\"status\" data-state=\"loading\">loading</div>\n"
-          "<div id=\"bar\"><button id=\"play\">pause</button>"
-          "<input id=\"timeline\" type=\"range\" min=\"0\" value=\"0\">"
-          "<span id=\"clock\"></span>"
-          "<label>speed <select id=\"speed\"><option value=\"0.25\">0.25x</option>"
-          "<option value=\"0.5\">0.5x</option><option value=\"1\" selected>1x</option>"
-          "<option value=\"2\">2x</option></select></label>"
-          "<label><input id=\"follow\" type=\"checkbox\" checked> follow</label></div>\n";
+  page +=
+      "</div>\n<div id=\"status\" data-state=\"loading\">loading</div>\n"
+      "<div id=\"bar\"><button id=\"play\">pause</button>"
+      "<input id=\"timeline\" type=\"range\" min=\"0\" value=\"0\">"
+      "<span id=\"clock\"></span>"
+      "<label>speed <select id=\"speed\"><option value=\"0.25\">0.25x</option>"
+      "<option value=\"0.5\">0.5x</option><option value=\"1\" selected>1x</option>"
+      "<option value=\"2\">2x</option></select></label>"
+      "<label><input id=\"follow\" type=\"checkbox\" checked> follow</label></div>\n";
   // The bundle must not end the script element early; it contains no "</script" today.
   std::string safe_bundle = bundle;
-  for (size_t at = safe_bundle.find("</script"); at != std::string::npos; at = safe_bundle.find("</script", at)) {
+  for (size_t at = safe_bundle.find("</script"); at != std::string::npos;
+       at = safe_bundle.find("</script", at)) {
     safe_bundle.replace(at, 2, "<\\/");
   }
-  page += "<script>\n" + safe_bundle + "\n</script>\n<script>\n" + data + "</script>\n<script>" + kPlayerJs +
-          "</script>\n</body></html>\n";
+  page += "<script>\n" + safe_bundle + "\n</script>\n<script>\n" + data + "</script>\n<script>" +
+          kPlayerJs + "</script>\n</body></html>\n";
   return page;
 }
 

@@ -16,12 +16,12 @@
 namespace anyrig::render {
 
 struct ViewerOptions {
-  double max_fps = 30.0;    // positions are sampled at min(clip fps, max_fps)
-  int first_frame = 0;      // source frames [first_frame, end_frame) of every clip
+  double max_fps = 30.0;  // positions are sampled at min(clip fps, max_fps)
+  int first_frame = 0;    // source frames [first_frame, end_frame) of every clip
   int end_frame = -1;
   UpAxis up = UpAxis::kY;
-  std::string title;        // empty: the first clip's caption
-  std::string three_js;     // the three.js bundle to inline; empty: DefaultThreeBundlePath()
+  std::string title;     // empty: the first clip's caption
+  std::string three_js;  // the three.js bundle to inline; empty: DefaultThreeBundlePath()
 };
 
 // $ANYRIG_THREE_JS when set, else <source dir>/third_party/npm/anyrig-three.js (made by
@@ -31,7 +31,8 @@ std::string DefaultThreeBundlePath();
 // The page's data for one clip, as JSON (exposed for tests).
 Result<std::string> ViewerClipJson(const RenderClip& clip, const ViewerOptions& options);
 
-Result<std::string> BuildViewerPage(const std::vector<RenderClip>& clips, const ViewerOptions& options);
+Result<std::string> BuildViewerPage(const std::vector<RenderClip>& clips,
+                                    const ViewerOptions& options);
 // Writes the page atomically.
 Status WriteViewerPage(const std::vector<RenderClip>& clips, const ViewerOptions& options,
                        const std::string& path);

@@ -14,8 +14,9 @@ const std::vector<OptionSpec> kSpecs = {
 };
 
 TEST(CliArgsTest, ValuesFlagsAndRepeats) {
-  auto parsed = ParseArgs({"render", "a.bvh", "-o", "x.png", "--label=one", "--label", "two", "--loop", "b.bvh"},
-                          1, kSpecs);
+  auto parsed = ParseArgs(
+      {"render", "a.bvh", "-o", "x.png", "--label=one", "--label", "two", "--loop", "b.bvh"}, 1,
+      kSpecs);
   ASSERT_TRUE(parsed.ok()) << parsed.status().message();
   EXPECT_EQ(parsed->positional, (std::vector<std::string>{"a.bvh", "b.bvh"}));
   EXPECT_EQ(parsed->Get("--output"), "x.png");

@@ -35,8 +35,8 @@ TEST(FontTest, WidthDrawAndFit) {
   EXPECT_EQ(TextWidth("ab", 3), 33);
   Image image(40, 12, Rgb{255, 255, 255});
   DrawText(image, 1, 1, "Hi", 1, Rgb{0, 0, 0});
-  EXPECT_EQ(image.At(1, 1).r, 0);   // top-left of 'H'
-  EXPECT_EQ(image.At(3, 1).r, 255); // the gap inside 'H'
+  EXPECT_EQ(image.At(1, 1).r, 0);    // top-left of 'H'
+  EXPECT_EQ(image.At(3, 1).r, 255);  // the gap inside 'H'
   EXPECT_EQ(image.At(30, 5).r, 255);
   EXPECT_EQ(FitText("short", 1, 100), "short");
   const std::string cut = FitText("a rather long caption for a small panel", 1, 60);

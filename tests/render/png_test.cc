@@ -12,7 +12,8 @@ Image Pattern() {
   Image image(37, 23, Rgb{10, 20, 30});
   for (int y = 0; y < image.height; ++y) {
     for (int x = 0; x < image.width; ++x) {
-      image.Blend(x, y, Rgb{static_cast<std::uint8_t>(x * 7), static_cast<std::uint8_t>(y * 11), 200}, 1.0);
+      image.Blend(
+          x, y, Rgb{static_cast<std::uint8_t>(x * 7), static_cast<std::uint8_t>(y * 11), 200}, 1.0);
     }
   }
   return image;

@@ -73,7 +73,8 @@ TEST(RendererTest, ParsesOptions) {
 // Each rig fills a good part of its panel, centred, whatever its size (cm humans, unit-size
 // creatures) and shape (a flat spider, a rearing snake).
 TEST(RendererTest, FramesEveryRigCentredAndLarge) {
-  for (const char* name : {"fox_walk", "spider_walk", "snake_walk", "human_bandai_walk", "human_cmu_walk"}) {
+  for (const char* name :
+       {"fox_walk", "spider_walk", "snake_walk", "human_bandai_walk", "human_cmu_walk"}) {
     RenderOptions options;
     options.width = 320;
     options.height = 240;
@@ -114,7 +115,8 @@ TEST(RendererTest, ContactSheetLayout) {
   EXPECT_GT(sheet->height, 2 * 220);
   for (int col = 0; col < 4; ++col) {
     EXPECT_GT(FindBones(*sheet, col * 220, (col + 1) * 220, 0, sheet->height / 2).count, 50) << col;
-    EXPECT_GT(FindBones(*sheet, col * 220, (col + 1) * 220, sheet->height / 2, sheet->height).count, 50);
+    EXPECT_GT(FindBones(*sheet, col * 220, (col + 1) * 220, sheet->height / 2, sheet->height).count,
+              50);
   }
 }
 

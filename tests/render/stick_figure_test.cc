@@ -26,7 +26,8 @@ Skeleton TinyRig() {
   s.parents = {-1, 0, 1, 1, 1};
   s.offsets = {{0, 0, 0}, {0, 1, 0}, {0.2, -1, 0}, {-0.2, -1, 0}, {0, 0.8, 0}};
   s.channels.assign(5, {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation});
-  s.channels[1].insert(s.channels[1].begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
+  s.channels[1].insert(s.channels[1].begin(),
+                       {Channel::kXposition, Channel::kYposition, Channel::kZposition});
   return s;
 }
 
@@ -43,10 +44,10 @@ TEST(StickFigureTest, FoldsStaticHandleAndFindsFloorAndFacing) {
   EXPECT_EQ(figure->num_frames, 10);
   EXPECT_EQ(figure->num_points, 5);
   EXPECT_EQ(figure->root_point, 1);
-  EXPECT_FALSE(figure->drawn[0]);           // the handle is not drawn
-  EXPECT_EQ(figure->bones.size(), 3u);      // hips-left, hips-right, hips-head
+  EXPECT_FALSE(figure->drawn[0]);       // the handle is not drawn
+  EXPECT_EQ(figure->bones.size(), 3u);  // hips-left, hips-right, hips-head
   for (const auto& bone : figure->bones) EXPECT_NE(bone.first, 0);
-  EXPECT_NEAR(figure->ground, 0.0, 1e-9);   // feet at y = 0
+  EXPECT_NEAR(figure->ground, 0.0, 1e-9);  // feet at y = 0
   // Left is +X, so the character faces +Z.
   EXPECT_NEAR(figure->facing.y(), 1.0, 1e-9);
   EXPECT_NEAR(figure->point(9, 1).z(), 0.9, 1e-9);
@@ -75,7 +76,8 @@ TEST(StickFigureTest, RigWithoutMotionIsItsRestPose) {
 }
 
 TEST(StickFigureTest, ExampleRigsStandOnTheFloor) {
-  for (const char* name : {"fox_walk", "spider_walk", "snake_walk", "human_bandai_walk", "trex_walk"}) {
+  for (const char* name :
+       {"fox_walk", "spider_walk", "snake_walk", "human_bandai_walk", "trex_walk"}) {
     auto file = ReadBvhFile(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/" + name + ".bvh");
     ASSERT_TRUE(file.ok()) << file.status().message();
     auto figure = BuildStickFigure(file->skeleton, file->motion, UpAxis::kY);

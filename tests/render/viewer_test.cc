@@ -78,7 +78,8 @@ int RunBrowser(const std::string& page, const std::string& hash, const std::stri
       " --headless --no-sandbox --disable-gpu --enable-unsafe-swiftshader --disable-quic"
       " --no-first-run --disable-background-networking --disable-component-update --disable-sync"
       " --hide-scrollbars --window-size=800,500 --user-data-dir=" +
-      profile + " " + mode + " file://" + fs::absolute(page).string() + hash + " > " + out + " 2>/dev/null";
+      profile + " " + mode + " file://" + fs::absolute(page).string() + hash + " > " + out +
+      " 2>/dev/null";
   return std::system(command.c_str());
 }
 
@@ -108,9 +109,11 @@ int ScreenshotSkeletonPixels(const std::string& page, const std::string& dir, in
   const std::string shot = dir + "/shot.png";
   fs::remove(shot);
   // The playing page (a still page can reach the capture before its WebGL layer does).
-  EXPECT_EQ(RunBrowser(page, "", "--virtual-time-budget=" + std::to_string(budget_ms) + " --screenshot=" + shot,
-                       "/dev/null", dir + "/profile2"),
-            0);
+  EXPECT_EQ(
+      RunBrowser(page, "",
+                 "--virtual-time-budget=" + std::to_string(budget_ms) + " --screenshot=" + shot,
+                 "/dev/null", dir + "/profile2"),
+      0);
   auto image = ReadPngFile(shot);
   EXPECT_TRUE(image.ok()) << image.status().message();
   if (!image.ok()) return 0;
@@ -150,7 +153,9 @@ TEST(ViewerTest, PagePlaysInHeadlessChromium) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string page = dir + "/page.html";
-  ASSERT_TRUE(WriteViewerPage({ExampleClip("human_bandai_walk"), ExampleClip("spider_walk")}, {}, page).ok());
+  ASSERT_TRUE(
+      WriteViewerPage({ExampleClip("human_bandai_walk"), ExampleClip("spider_walk")}, {}, page)
+          .ok());
   const PageResult result = OpenInBrowser(page, dir);
   EXPECT_EQ(result.title, "anyrig view: ok");
   EXPECT_GT(result.drawn_pixels, 300);
