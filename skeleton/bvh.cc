@@ -6,8 +6,9 @@
 // - More frame lines than `Frames:` declares: all are read (as Blender does). Fewer: the lines
 //   present are read. A declared count beyond max_frames only warns; reading more than
 //   max_frames frames is an error.
-// - Position channels replace the OFFSET component they name (Blender semantics); components
-//   without a channel keep the OFFSET value.
+// - Position channels replace the OFFSET component they name (Blender semantics). Where a joint
+//   lists only some position channels, the others keep the OFFSET value (three.js agrees;
+//   Blender's importer sets them to 0). The portable writer always lists all three.
 // - Errors: duplicate joint names, a second ROOT, a channel listed twice, End Site with
 //   CHANNELS, a missing OFFSET, Frame Time <= 0, non-finite numbers, a NUL byte (binary file).
 // - A UTF-8 byte order mark is skipped; CR before LF is whitespace.
