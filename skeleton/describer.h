@@ -69,13 +69,14 @@ struct JointDescription {
 };
 
 struct DescriberOptions {
-  // A joint is off the center line when |x - x_root| exceeds this fraction of the rig height.
+  // A joint is off the center line when |x - x_root| exceeds this fraction of the rig's size
+  // (largest extent of its bounding box: the length of a long body, the height of an upright).
   double side_tolerance = 0.02;
   // A limb reaches the ground when its lowest point is within this fraction of the rig height
   // of the rig's lowest point.
   double ground_tolerance = 0.1;
   // Two unnamed limbs mirror each other when their joint positions, x mirrored, agree within
-  // this fraction of the rig height (mean distance). Unnamed one-sided chains without a mirror
+  // this fraction of the rig's size (mean distance). Unnamed one-sided chains without a mirror
   // partner (a swinging tail) are not limbs.
   double mirror_tolerance = 0.15;
 };
