@@ -47,9 +47,7 @@ std::string JsonField(const std::string& line, const std::string& key) {
   return line.substr(start, line.find('"', start) - start);
 }
 
-std::string Stem(const std::string& file) {
-  return std::filesystem::path(file).stem().string();
-}
+std::string Stem(const std::string& file) { return std::filesystem::path(file).stem().string(); }
 
 // The clip the table shows: a forward locomotion clip where there is one.
 bool IsForwardLocomotion(const std::string& file);
@@ -61,7 +59,8 @@ const Clip& ReportClip(const std::vector<Clip>& clips) {
   for (const Clip& c : clips) {
     if (IsForwardLocomotion(c.file)) return c;
   }
-  for (const char* want : {"walk_normal_001", "__Walk", "_Walk", "Walk", "__Run", "Run", "Gallop"}) {
+  for (const char* want :
+       {"walk_normal_001", "__Walk", "_Walk", "Walk", "__Run", "Run", "Gallop"}) {
     for (const Clip& c : clips) {
       if (Stem(c.file).find(want) != std::string::npos) return c;
     }
@@ -71,9 +70,9 @@ const Clip& ReportClip(const std::vector<Clip>& clips) {
 
 bool IsForwardLocomotion(const std::string& file) {
   const std::string stem = Stem(file);
-  for (const char* bad : {"back", "Back", "left", "Left", "right", "Right", "turn", "Turn", "Trun",
-                          "Change", "Stop", "Side", "Hop", "Leap", "Jump", "toIdle", "Holding",
-                          "Crouch", "Stand", "Crawl"}) {
+  for (const char* bad :
+       {"back", "Back", "left", "Left", "right", "Right",  "turn",    "Turn",   "Trun",  "Change",
+        "Stop", "Side", "Hop",  "Leap", "Jump",  "toIdle", "Holding", "Crouch", "Stand", "Crawl"}) {
     if (stem.find(bad) != std::string::npos) return false;
   }
   return stem.find("Walk") != std::string::npos || stem.find("walk") != std::string::npos ||
@@ -120,7 +119,7 @@ double UnitFor(const std::string& rig, const std::string& source) {
   if (rig == "cmu") return 5.644;
   if (rig == "cmu-salsa") return 100.0;
   if (source.rfind("quaternius", 0) == 0) return 0.0;  // unknown
-  return 1.0;  // Bandai, ACCAD, CC3, Daz: centimetres
+  return 1.0;                                          // Bandai, ACCAD, CC3, Daz: centimetres
 }
 
 // Largest distance between source and round-tripped world points, over height: joints from
@@ -194,8 +193,8 @@ int WriteProfiles(const std::string& data, const std::vector<std::string>& order
         // from the same-named salsa rig (metre-like).
         double spread = 0;
         for (const Skeleton& s : skeletons) {
-          spread = std::max(spread, (anyrig::RestExtent(s) - extent).cwiseAbs().maxCoeff() /
-                                        extent.maxCoeff());
+          spread = std::max(
+              spread, (anyrig::RestExtent(s) - extent).cwiseAbs().maxCoeff() / extent.maxCoeff());
         }
         if (spread < 0.5) {  // Bandai's box holds each take's start position: no use
           rule.rest_extent = extent;
@@ -210,11 +209,11 @@ int WriteProfiles(const std::string& data, const std::vector<std::string>& order
     if (root.ok() && *root != 0) profile.motion_root = skeleton.names[*root];
     if (anyrig::IsPlausibleRestPose(skeleton, motion)) {
       profile.reference_pose.kind = anyrig::ReferencePoseKind::kRest;
-      profile.reference_pose.note = "BVH rest pose (checked plausible on " + Stem(ref_clip.file) + ")";
+      profile.reference_pose.note =
+          "BVH rest pose (checked plausible on " + Stem(ref_clip.file) + ")";
     } else {
-      profile.reference_pose =
-          anyrig::PinPose(skeleton, anyrig::PoseAtFrame(motion, 0), {2, 0, 1},
-                          ref_clip.file + " frame 0");
+      profile.reference_pose = anyrig::PinPose(skeleton, anyrig::PoseAtFrame(motion, 0), {2, 0, 1},
+                                               ref_clip.file + " frame 0");
     }
     // Files of one rig can disagree on End Sites (Bandai: 0 or 5-10 cm), which moves the
     // measured height; where the clips share every joint offset below the motion root, pin
@@ -287,9 +286,9 @@ int WriteProfiles(const std::string& data, const std::vector<std::string>& order
       }
     }
     std::filesystem::rename(tmp, path);
-    std::cout << "wrote " << path << " (reference: "
-              << anyrig::ReferencePoseKindName(profile.reference_pose.kind) << ", "
-              << profile.match.size() << " match rule(s))\n";
+    std::cout << "wrote " << path
+              << " (reference: " << anyrig::ReferencePoseKindName(profile.reference_pose.kind)
+              << ", " << profile.match.size() << " match rule(s))\n";
   }
   return 0;
 }
@@ -371,9 +370,8 @@ int main(int argc, char** argv) {
       // Travel in the root's frame-0 facing: mocap takes start facing anywhere.
       const double heading =
           anyrig::HeadingAngle(canonical.rotation(0, 0) * Eigen::Vector3d::UnitZ());
-      const Eigen::Vector3d travel =
-          anyrig::AxisRotation(1, -heading * 180.0 / M_PI) *
-          anyrig::EstimateGroundTravel(rig->skeleton, canonical);
+      const Eigen::Vector3d travel = anyrig::AxisRotation(1, -heading * 180.0 / M_PI) *
+                                     anyrig::EstimateGroundTravel(rig->skeleton, canonical);
       char travel_text[32] = "-";
       if (travel.norm() > 1e-3) {
         std::snprintf(travel_text, sizeof(travel_text), "%+.0fdeg",
@@ -386,14 +384,14 @@ int main(int argc, char** argv) {
       const std::string forward = AxisName(rig->forward);
       std::string reference = rig->reference_source;
       if (reference.size() > 30) reference = reference.substr(0, 27) + "...";
-      std::printf("%-16s %4d %9.3f %7s %6s %-11s %-3s %-18s %-6s %-30s %9.3f %5d %4.0f %8.1e %7s %s%s\n",
-                  name.c_str(), bvh->skeleton.num_joints(), rig->height, cm, unit,
-                  bvh->skeleton.names[rig->motion_root].c_str(), AxisName(rig->up).c_str(),
-                  forward.c_str(), rig->forward_source.c_str(), reference.c_str(), ground,
-                  bvh->motion.num_frames, bvh->motion.fps, error, travel_text,
-                  Stem(clip.file).c_str(),
-                  matched ? (matched->name == name ? "" : (" [matches " + matched->name + "]").c_str())
-                          : " [no profile matches]");
+      std::printf(
+          "%-16s %4d %9.3f %7s %6s %-11s %-3s %-18s %-6s %-30s %9.3f %5d %4.0f %8.1e %7s %s%s\n",
+          name.c_str(), bvh->skeleton.num_joints(), rig->height, cm, unit,
+          bvh->skeleton.names[rig->motion_root].c_str(), AxisName(rig->up).c_str(), forward.c_str(),
+          rig->forward_source.c_str(), reference.c_str(), ground, bvh->motion.num_frames,
+          bvh->motion.fps, error, travel_text, Stem(clip.file).c_str(),
+          matched ? (matched->name == name ? "" : (" [matches " + matched->name + "]").c_str())
+                  : " [no profile matches]");
       if (error > 1e-9) ++failures;
       if (IsForwardLocomotion(clip.file) && travel.norm() > 1e-3 &&
           std::abs(std::atan2(travel.x(), travel.z())) > M_PI / 4) {

@@ -1,10 +1,10 @@
 #include "skeleton/canonical.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cctype>
 #include <cmath>
 #include <map>
+#include <stdexcept>
 #include <tuple>
 
 #include "skeleton/kinematics.h"
@@ -37,7 +37,8 @@ double OffsetScale(const Skeleton& skeleton) {
 
 bool TranslationMoves(const Motion& motion, int joint, double tolerance) {
   for (int t = 1; t < motion.num_frames; ++t) {
-    if ((motion.translation(t, joint) - motion.translation(0, joint)).norm() > tolerance) return true;
+    if ((motion.translation(t, joint) - motion.translation(0, joint)).norm() > tolerance)
+      return true;
   }
   return false;
 }
@@ -76,7 +77,8 @@ bool IsLegName(const std::string& name) {
 }
 
 bool IsHeadName(const std::string& name) {
-  return ContainsAny(Lower(name), {"head", "face", "mouth", "jaw", "nose", "snout", "beak", "neck"});
+  return ContainsAny(Lower(name),
+                     {"head", "face", "mouth", "jaw", "nose", "snout", "beak", "neck"});
 }
 
 bool IsTailName(const std::string& name) { return ContainsAny(Lower(name), {"tail", "sting"}); }
@@ -145,7 +147,6 @@ Eigen::Vector3d LeftVector(const PoseGeometry& g, const std::vector<std::pair<in
   }
   return sum;
 }
-
 
 // Up from the legs: the signed axis (perpendicular to `left` when known) opposite to where the
 // leg tips lie as seen from the motion root. Empty when the rig has no legs or they do not
@@ -216,8 +217,9 @@ Axes DetectAxes(const PoseGeometry& g, const RigProfile& profile) {
   if (profile.up) {
     axes.up = *profile.up;
     axes.up_source = "profile";
-  } else if (auto up = UpFromLegs(g, pairs, left_known ? Eigen::Vector3d(left.normalized())
-                                                      : Eigen::Vector3d::Zero())) {
+  } else if (auto up = UpFromLegs(
+                 g, pairs,
+                 left_known ? Eigen::Vector3d(left.normalized()) : Eigen::Vector3d::Zero())) {
     axes.up = *up;
     axes.up_source = "legs";
   } else {
@@ -226,7 +228,7 @@ Axes DetectAxes(const PoseGeometry& g, const RigProfile& profile) {
   }
   const Eigen::Vector3d up = axes.up;
   std::optional<Eigen::Vector3d> forward;
-  if (profile.forward) {
+  if (profile.forward && Horizontal(*profile.forward, up).norm() > 1e-6) {
     forward = Horizontal(*profile.forward, up);
     axes.forward_source = "profile";
   }
@@ -250,7 +252,8 @@ Axes DetectAxes(const PoseGeometry& g, const RigProfile& profile) {
       }
     }
     if (heads > 0) {
-      const Eigen::Vector3d back = tails > 0 ? Eigen::Vector3d(tail / tails) : g.joint(g.motion_root);
+      const Eigen::Vector3d back =
+          tails > 0 ? Eigen::Vector3d(tail / tails) : g.joint(g.motion_root);
       const Eigen::Vector3d d = Horizontal(head / heads - back, up);
       if (d.norm() > 1e-6 * Extent(g)) {
         forward = d;
@@ -390,7 +393,8 @@ std::vector<std::pair<int, int>> FindSidePairs(const Skeleton& skeleton) {
   for (int j = 0; j < skeleton.num_joints(); ++j) {
     const std::string& name = skeleton.names[j];
     const std::string lower = Lower(name);
-    for (const auto& [word, is_left] : {std::pair<const char*, bool>{"left", true}, {"right", false}}) {
+    for (const auto& [word, is_left] :
+         {std::pair<const char*, bool>{"left", true}, {"right", false}}) {
       const size_t len = std::string(word).size();
       for (size_t i = lower.find(word); i != std::string::npos; i = lower.find(word, i + 1)) {
         const std::string key = name.substr(0, i) + '\x01' + name.substr(i + len);
@@ -508,8 +512,8 @@ Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& moti
   rig.measured_height = hi - lo;
   if (!(rig.measured_height > 1e-9 * OffsetScale(source))) {
     return Status::Error("the reference pose of rig '" + profile.name +
-                         "' has no vertical extent (height " +
-                         std::to_string(rig.measured_height) + ")");
+                         "' has no vertical extent (height " + std::to_string(rig.measured_height) +
+                         ")");
   }
   rig.height = profile.height ? *profile.height : rig.measured_height;
 
@@ -536,7 +540,8 @@ Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& moti
     out.names.push_back(source.names[j]);
     out.parents.push_back(j == m ? -1 : source.parents[j] - m);
     if (j == m) {
-      out.offsets.push_back(Eigen::Vector3d(0, (rig.up.dot(geometry.joint(m)) - lo) / rig.height, 0));
+      out.offsets.push_back(
+          Eigen::Vector3d(0, (rig.up.dot(geometry.joint(m)) - lo) / rig.height, 0));
     } else {
       out.offsets.push_back(c * based.offsets[j] / rig.height);
     }
@@ -553,7 +558,8 @@ Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& moti
     }
     if (rotations != 3) {
       channels.erase(channels.end() - rotations, channels.end());
-      channels.insert(channels.end(), {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation});
+      channels.insert(channels.end(),
+                      {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation});
     }
     out.channels.push_back(channels);
   }
@@ -606,7 +612,11 @@ Motion ToCanonical(const CanonicalRig& rig, const Motion& source_motion, double 
   const Skeleton& s = rig.source;
   const int m = rig.motion_root;
   const int n = s.num_joints();
-  assert(source_motion.num_joints == n);
+  if (source_motion.num_joints != n) {
+    throw std::invalid_argument("ToCanonical: motion has " +
+                                std::to_string(source_motion.num_joints) +
+                                " joints, the source rig " + std::to_string(n));
+  }
   const Eigen::Matrix3d& c = rig.source_to_canonical;
   const Eigen::Quaterniond qc(c);
   const double inv_h = 1.0 / rig.height;
@@ -622,26 +632,31 @@ Motion ToCanonical(const CanonicalRig& rig, const Motion& source_motion, double 
   for (int t = 0; t < out.num_frames; ++t) {
     for (int j = m; j < n; ++j) {
       const int k = j - m;
-      canonical_world[k] = Conjugated(qc, world.rotation(t, j) * rig.reference_world[j].conjugate());
+      canonical_world[k] =
+          Conjugated(qc, world.rotation(t, j) * rig.reference_world[j].conjugate());
       if (j == m) {
         out.rotation(t, k) = canonical_world[k];
         out.translation(t, k) = c * (world.position(t, j) - ground_level * rig.up) * inv_h;
       } else {
         const int p = s.parents[j];
         out.rotation(t, k) = (canonical_world[p - m].conjugate() * canonical_world[k]).normalized();
-        out.translation(t, k) = c * (rig.reference_world[p] * source_motion.translation(t, j)) * inv_h;
+        out.translation(t, k) =
+            c * (rig.reference_world[p] * source_motion.translation(t, j)) * inv_h;
       }
     }
   }
   return out;
 }
 
-Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion,
-                     double ground_level) {
+Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion, double ground_level) {
   const Skeleton& s = rig.source;
   const int m = rig.motion_root;
   const int n = s.num_joints();
-  assert(canonical_motion.num_joints == n - m);
+  if (canonical_motion.num_joints != n - m) {
+    throw std::invalid_argument("FromCanonical: motion has " +
+                                std::to_string(canonical_motion.num_joints) +
+                                " joints, the canonical rig " + std::to_string(n - m));
+  }
   const Eigen::Matrix3d& c = rig.source_to_canonical;
   const Eigen::Quaterniond qc(c);
   const Eigen::Quaterniond qc_inv = qc.conjugate();

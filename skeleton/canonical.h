@@ -13,13 +13,12 @@
 // which is exact and invertible frame by frame.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <optional>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 #include "skeleton/rest_pose.h"
 #include "skeleton/rig_profile.h"
@@ -30,8 +29,8 @@ namespace anyrig {
 
 struct CanonicalRig {
   std::string profile_name;
-  Skeleton source;     // the rig as handed in
-  Skeleton skeleton;   // canonical rig: joint k is source joint motion_root + k
+  Skeleton source;    // the rig as handed in
+  Skeleton skeleton;  // canonical rig: joint k is source joint motion_root + k
 
   // Source index of the motion root (canonical joint 0). Source joints [0, motion_root) are
   // single-child ancestors, folded away; their local transforms in frame 0 of the motion
@@ -40,8 +39,8 @@ struct CanonicalRig {
   std::vector<Eigen::Quaterniond> folded_rotations;  // [motion_root]
   std::vector<Eigen::Vector3d> folded_translations;  // [motion_root]
 
-  Pose reference;                // source reference pose [J]
-  std::string reference_source;  // "rest", "frame 0", "pinned: <note>"
+  Pose reference;                                   // source reference pose [J]
+  std::string reference_source;                     // "rest", "frame 0", "pinned: <note>"
   std::vector<Eigen::Quaterniond> reference_world;  // R_j, source world frame [J]
 
   // Source-frame unit axes of the reference pose (right-handed: forward = left x up).
@@ -77,10 +76,11 @@ Result<int> FindMotionRoot(const Skeleton& skeleton, const Motion& motion,
 std::vector<std::pair<int, int>> FindSidePairs(const Skeleton& skeleton);
 
 // True when the BVH rest pose looks like a real pose of the rig: its bounding box is not
-// degenerate, under 75% of the bone length lies along one axis line, and, where the rig has legs, they point down along the same axis as in frame 0
-// of `motion` (or along +Y/+Z when there is no motion) and it is not under 85% of frame 0's
-// height (rigs without legs: not over 150% of frame 0's height along Y). Bandai (bones along X), Quaternius
-// (bones along Y) and the CC3 rig fail; the CMU and Daz T-poses pass.
+// degenerate, under 75% of the bone length lies along one axis line, and, where the rig has legs,
+// they point down along the same axis as in frame 0 of `motion` (or along +Y/+Z when there is no
+// motion) and it is not under 85% of frame 0's height (rigs without legs: not over 150% of frame
+// 0's height along Y). Bandai (bones along X), Quaternius (bones along Y) and the CC3 rig fail; the
+// CMU and Daz T-poses pass.
 bool IsPlausibleRestPose(const Skeleton& skeleton, const Motion& motion);
 
 // `motion` may have no frames (a rig file): then static means "as in the rest pose".
@@ -92,18 +92,19 @@ Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& moti
 // through the floor or leave it). Empty motion: the reference pose's lowest point.
 double EstimateGroundLevel(const CanonicalRig& rig, const Motion& source_motion);
 
+// Both throw std::invalid_argument when the motion's joint count does not fit the rig (a bug:
+// motions come from the same file or from FromCanonical's partner).
 // Source motion -> canonical motion (on rig.skeleton). `ground_level` as from
 // EstimateGroundLevel, or known; it maps to y = 0.
 Motion ToCanonical(const CanonicalRig& rig, const Motion& source_motion, double ground_level);
 // Canonical motion -> source motion (on rig.source), the exact inverse of ToCanonical.
-Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion,
-                     double ground_level);
+Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion, double ground_level);
 
 // Where a canonical motion travels over the ground, [x, 0, z] in canonical units: the root's
 // displacement minus the summed horizontal slide of the lowest leaf point (End Site or joint
-// without children) from each frame to the next. A stance foot does not slide in captured locomotion, so this is the
-// root's travel there; in an in-place loop (Quaternius) the root stays put and the stance feet
-// slide backward, so it still points the way the creature walks.
+// without children) from each frame to the next. A stance foot does not slide in captured
+// locomotion, so this is the root's travel there; in an in-place loop (Quaternius) the root stays
+// put and the stance feet slide backward, so it still points the way the creature walks.
 Eigen::Vector3d EstimateGroundTravel(const Skeleton& canonical, const Motion& canonical_motion);
 
 }  // namespace anyrig

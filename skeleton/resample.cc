@@ -40,7 +40,8 @@ Result<Motion> ResampleMotion(const Motion& motion, double fps) {
         out.rotation(k, j) = motion.rotation(i0, j);
         out.translation(k, j) = motion.translation(i0, j);
       } else {
-        out.rotation(k, j) = motion.rotation(i0, j).slerp(a, motion.rotation(i0 + 1, j)).normalized();
+        out.rotation(k, j) =
+            motion.rotation(i0, j).slerp(a, motion.rotation(i0 + 1, j)).normalized();
         out.translation(k, j) =
             (1.0 - a) * motion.translation(i0, j) + a * motion.translation(i0 + 1, j);
       }

@@ -1,6 +1,6 @@
 #include "skeleton/rest_pose.h"
 
-#include <cassert>
+#include <stdexcept>
 #include <string>
 
 namespace anyrig {
@@ -13,7 +13,10 @@ Pose RestPose(const Skeleton& skeleton) {
 }
 
 Pose PoseAtFrame(const Motion& motion, int frame) {
-  assert(frame >= 0 && frame < motion.num_frames);
+  if (frame < 0 || frame >= motion.num_frames) {
+    throw std::out_of_range("PoseAtFrame: frame " + std::to_string(frame) + " of " +
+                            std::to_string(motion.num_frames));
+  }
   Pose pose;
   pose.rotations.resize(motion.num_joints);
   pose.translations.resize(motion.num_joints);
@@ -90,7 +93,11 @@ Result<RebasedRig> RebasedRig::Create(const Skeleton& source, const Pose& refere
 
 Motion RebasedRig::ToRebased(const Motion& source_motion) const {
   const int n = source_.num_joints();
-  assert(source_motion.num_joints == n);
+  if (source_motion.num_joints != n) {
+    throw std::invalid_argument("ToRebased: motion has " +
+                                std::to_string(source_motion.num_joints) + " joints, the rig " +
+                                std::to_string(n));
+  }
   Motion out = source_motion;
   std::vector<Eigen::Quaterniond> world(n), rebased_world(n);
   for (int t = 0; t < source_motion.num_frames; ++t) {
@@ -111,7 +118,11 @@ Motion RebasedRig::ToRebased(const Motion& source_motion) const {
 
 Motion RebasedRig::FromRebased(const Motion& rebased_motion) const {
   const int n = source_.num_joints();
-  assert(rebased_motion.num_joints == n);
+  if (rebased_motion.num_joints != n) {
+    throw std::invalid_argument("FromRebased: motion has " +
+                                std::to_string(rebased_motion.num_joints) + " joints, the rig " +
+                                std::to_string(n));
+  }
   Motion out = rebased_motion;
   std::vector<Eigen::Quaterniond> world(n), rebased_world(n);
   for (int t = 0; t < rebased_motion.num_frames; ++t) {

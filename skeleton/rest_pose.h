@@ -11,10 +11,9 @@
 // pose is the all-identity pose of the new rig.
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <vector>
 
 #include "skeleton/skeleton.h"
 #include "skeleton/status.h"
@@ -31,7 +30,7 @@ struct Pose {
 
 // Identity rotations, OFFSET translations.
 Pose RestPose(const Skeleton& skeleton);
-// Frame `frame` of `motion` (asserts 0 <= frame < num_frames).
+// Frame `frame` of `motion`; throws std::out_of_range outside [0, num_frames).
 Pose PoseAtFrame(const Motion& motion, int frame);
 // World positions of the joints then the End Sites of `pose`: [J + E].
 std::vector<Eigen::Vector3d> PosePoints(const Skeleton& skeleton, const Pose& pose);
@@ -51,7 +50,8 @@ class RebasedRig {
     return reference_world_;
   }
 
-  // Source motion -> the same motion on the re-based rig (world positions unchanged).
+  // Source motion -> the same motion on the re-based rig (world positions unchanged). Both
+  // directions throw std::invalid_argument on a motion with another joint count.
   Motion ToRebased(const Motion& source_motion) const;
   // The exact inverse: a motion on the re-based rig -> the source rig's own conventions.
   Motion FromRebased(const Motion& rebased_motion) const;

@@ -1,5 +1,7 @@
 #include "skeleton/rig_profile.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -7,8 +9,6 @@
 #include <fstream>
 #include <set>
 #include <sstream>
-
-#include <yaml-cpp/yaml.h>
 
 #include "skeleton/kinematics.h"
 
@@ -24,7 +24,8 @@ bool RigMatchRule::Matches(const Skeleton& skeleton) const {
     const Eigen::Vector3d extent = RestExtent(skeleton);
     for (int a = 0; a < 3; ++a) {
       const double want = (*rest_extent)[a];
-      if (std::abs(extent[a] - want) > extent_tolerance * std::max(rest_extent->maxCoeff(), 1e-12)) {
+      if (std::abs(extent[a] - want) >
+          extent_tolerance * std::max(rest_extent->maxCoeff(), 1e-12)) {
         return false;
       }
     }
@@ -33,16 +34,20 @@ bool RigMatchRule::Matches(const Skeleton& skeleton) const {
 }
 
 int RigMatchRule::Specificity() const {
-  return (root.empty() ? 0 : 1) + (num_joints > 0 ? 1 : 0) +
-         static_cast<int>(joint_names.size()) + (rest_extent ? 3 : 0);
+  return (root.empty() ? 0 : 1) + (num_joints > 0 ? 1 : 0) + static_cast<int>(joint_names.size()) +
+         (rest_extent ? 3 : 0);
 }
 
 const char* ReferencePoseKindName(ReferencePoseKind kind) {
   switch (kind) {
-    case ReferencePoseKind::kAuto: return "auto";
-    case ReferencePoseKind::kRest: return "rest";
-    case ReferencePoseKind::kFrame: return "frame";
-    case ReferencePoseKind::kPinned: return "pinned";
+    case ReferencePoseKind::kAuto:
+      return "auto";
+    case ReferencePoseKind::kRest:
+      return "rest";
+    case ReferencePoseKind::kFrame:
+      return "frame";
+    case ReferencePoseKind::kPinned:
+      return "pinned";
   }
   return "?";
 }
@@ -190,11 +195,13 @@ class Reader {
   }
 
   Status Rule(const std::string& path, const YAML::Node& node, RigMatchRule* rule) const {
-    Status s = CheckKeys(path, node, {"root", "joints", "names", "rest_extent", "extent_tolerance"});
+    Status s =
+        CheckKeys(path, node, {"root", "joints", "names", "rest_extent", "extent_tolerance"});
     if (!s.ok()) return s;
     if (node["root"]) s = String(Join(path, "root"), node["root"], &rule->root);
     if (s.ok() && node["joints"]) s = Int(Join(path, "joints"), node["joints"], &rule->num_joints);
-    if (s.ok() && node["names"]) s = NameList(Join(path, "names"), node["names"], &rule->joint_names);
+    if (s.ok() && node["names"])
+      s = NameList(Join(path, "names"), node["names"], &rule->joint_names);
     if (s.ok() && node["rest_extent"]) {
       Eigen::Vector3d extent;
       s = Vector(Join(path, "rest_extent"), node["rest_extent"], &extent);
@@ -206,8 +213,7 @@ class Reader {
     return s;
   }
 
-  Status Reference(const std::string& path, const YAML::Node& node,
-                   ReferencePoseSpec* spec) const {
+  Status Reference(const std::string& path, const YAML::Node& node, ReferencePoseSpec* spec) const {
     Status s = CheckKeys(path, node,
                          {"from", "frame", "note", "euler_order", "rotations", "translations"});
     if (!s.ok()) return s;
@@ -244,7 +250,8 @@ class Reader {
       s = String(Join(path, "euler_order"), node["euler_order"], &text);
       if (!s.ok()) return s;
       Result<EulerOrder> order = ParseEulerOrder(text);
-      if (!order.ok()) return Error(Join(path, "euler_order"), node["euler_order"], order.status().message());
+      if (!order.ok())
+        return Error(Join(path, "euler_order"), node["euler_order"], order.status().message());
       spec->euler_order = *order;
     }
     if (node["rotations"]) {
@@ -262,8 +269,9 @@ class Reader {
   }
 
   Status Profile(const YAML::Node& root, RigProfile* profile) const {
-    Status s = CheckKeys("", root, {"name", "match", "cm_per_unit", "height", "up", "forward",
-                                    "motion_root", "reference_pose"});
+    Status s = CheckKeys("", root,
+                         {"name", "match", "cm_per_unit", "height", "up", "forward", "motion_root",
+                          "reference_pose"});
     if (!s.ok()) return s;
     if (!root["name"]) return Error("name", root, "missing (every profile has a name)");
     s = String("name", root["name"], &profile->name);
@@ -420,10 +428,10 @@ std::string RigProfileToYaml(const RigProfile& profile) {
   if (!profile.match.empty()) {
     out << "match:\n";
     for (const RigMatchRule& rule : profile.match) {
-      const char* first = "  - ";
+      bool first = true;  // the first key of a rule carries the list dash
       auto key = [&](const char* k) -> std::ostream& {
-        out << first << k << ": ";
-        first = "    ";
+        out << (first ? "  - " : "    ") << k << ": ";
+        first = false;
         return out;
       };
       if (!rule.root.empty()) key("root") << Quote(rule.root) << "\n";
@@ -437,7 +445,7 @@ std::string RigProfileToYaml(const RigProfile& profile) {
         key("rest_extent") << FormatVector(*rule.rest_extent) << "\n";
         key("extent_tolerance") << FormatNumber(rule.extent_tolerance) << "\n";
       }
-      if (first[0] == ' ' && first[2] == '-') out << "  - {}\n";
+      if (first) out << "  - {}\n";
     }
   }
   if (profile.cm_per_unit) out << "cm_per_unit: " << FormatNumber(*profile.cm_per_unit) << "\n";
@@ -509,8 +517,8 @@ Result<Pose> ResolvePinnedOrFramePose(const ReferencePoseSpec& spec, const Skele
   for (int j = 0; j < skeleton.num_joints(); ++j) {
     auto it = spec.rotations_deg.find(skeleton.names[j]);
     if (it == spec.rotations_deg.end()) {
-      return Status::Error("reference_pose.rotations has no entry for joint '" +
-                           skeleton.names[j] + "'");
+      return Status::Error("reference_pose.rotations has no entry for joint '" + skeleton.names[j] +
+                           "'");
     }
     pose.rotations[j] = EulerToQuaternion(it->second, spec.euler_order);
     auto tr = spec.translations.find(skeleton.names[j]);

@@ -24,12 +24,11 @@
 //     translations: {Hips: [x, y, z], ...} # optional; absent joints use their OFFSET
 #pragma once
 
+#include <Eigen/Core>
 #include <map>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skeleton/rest_pose.h"
 #include "skeleton/rotation.h"
@@ -40,8 +39,8 @@ namespace anyrig {
 
 // One way a BVH hierarchy is recognised. Every field that is set must hold.
 struct RigMatchRule {
-  std::string root;                     // empty: any
-  int num_joints = 0;                   // 0: any
+  std::string root;    // empty: any
+  int num_joints = 0;  // 0: any
   std::vector<std::string> joint_names;
   std::optional<Eigen::Vector3d> rest_extent;
   double extent_tolerance = 0.01;
@@ -63,7 +62,7 @@ struct ReferencePoseSpec {
   ReferencePoseKind kind = ReferencePoseKind::kAuto;
   int frame = 0;
   std::string note;
-  EulerOrder euler_order = {2, 0, 1};              // ZXY
+  EulerOrder euler_order = {2, 0, 1};  // ZXY
   std::map<std::string, Eigen::Vector3d> rotations_deg;
   std::map<std::string, Eigen::Vector3d> translations;
 };
@@ -95,8 +94,7 @@ std::string RigProfileToYaml(const RigProfile& profile);
 
 // The most specific profile whose match rules accept the skeleton (ties: first in the
 // list), or nullptr.
-const RigProfile* FindRigProfile(const std::vector<RigProfile>& profiles,
-                                 const Skeleton& skeleton);
+const RigProfile* FindRigProfile(const std::vector<RigProfile>& profiles, const Skeleton& skeleton);
 // The profile named `name`, or nullptr.
 const RigProfile* FindRigProfileByName(const std::vector<RigProfile>& profiles,
                                        const std::string& name);

@@ -1,11 +1,11 @@
 #include "skeleton/canonical.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "skeleton/bvh.h"
 #include "skeleton/kinematics.h"
@@ -151,8 +151,9 @@ TEST(CanonicalTest, ProfileOverridesAxes) {
   ASSERT_TRUE(pinned.ok());
   EXPECT_EQ(pinned->height, 200.0);
   EXPECT_NEAR(pinned->measured_height, 170.0, 1e-9);
-  EXPECT_NEAR(CanonicalRestPosition(*pinned, "Spine").y() - CanonicalRestPosition(*pinned, "Hips").y(),
-              20.0 / 200.0, 1e-12);
+  EXPECT_NEAR(
+      CanonicalRestPosition(*pinned, "Spine").y() - CanonicalRestPosition(*pinned, "Hips").y(),
+      20.0 / 200.0, 1e-12);
 }
 
 TEST(CanonicalTest, GroundOfAMotionStandingAtMinus100) {
@@ -241,7 +242,7 @@ TEST(CanonicalTest, RoundTripIsExactAndFoldsTheStaticRoot) {
   const Motion canonical = ToCanonical(*rig, m, ground);
   // The reference frame is the canonical rest pose.
   for (int j = 0; j < canonical.num_joints; ++j) {
-    if (j > 0) EXPECT_LT(canonical.rotation(4, j).angularDistance(Eigen::Quaterniond::Identity()), 1e-9);
+    EXPECT_LT(canonical.rotation(4, j).angularDistance(Eigen::Quaterniond::Identity()), 1e-9) << j;
   }
   const Motion back = FromCanonical(*rig, canonical, ground);
   EXPECT_LT(MaxWorldError(s, m, back) / rig->height, 1e-9);
@@ -254,9 +255,11 @@ TEST(CanonicalTest, RoundTripIsExactAndFoldsTheStaticRoot) {
 TEST(CanonicalTest, FindsSidePairsInEveryNamingStyle) {
   Skeleton s;
   const std::vector<std::string> names = {
-      "Root",   "Hand_L",  "Hand_R",  "LeftArm", "RightArm", "CC_Base_L_Thigh", "CC_Base_R_Thigh",
-      "LThumb", "RThumb",  "lShldr",  "rShldr",  "lhand",    "rhand",           "Spine",
-      "PalmR_L", "PalmR_R", "LowerLeg_L", "LowerLeg_R"};
+      "Root",       "Hand_L",          "Hand_R",          "LeftArm",
+      "RightArm",   "CC_Base_L_Thigh", "CC_Base_R_Thigh", "LThumb",
+      "RThumb",     "lShldr",          "rShldr",          "lhand",
+      "rhand",      "Spine",           "PalmR_L",         "PalmR_R",
+      "LowerLeg_L", "LowerLeg_R"};
   for (size_t j = 0; j < names.size(); ++j) {
     s.names.push_back(names[j]);
     s.parents.push_back(j == 0 ? -1 : 0);
@@ -266,8 +269,8 @@ TEST(CanonicalTest, FindsSidePairsInEveryNamingStyle) {
   std::set<std::pair<std::string, std::string>> found;
   for (const auto& [l, r] : FindSidePairs(s)) found.insert({s.names[l], s.names[r]});
   const std::set<std::pair<std::string, std::string>> want = {
-      {"Hand_L", "Hand_R"}, {"LeftArm", "RightArm"}, {"CC_Base_L_Thigh", "CC_Base_R_Thigh"},
-      {"LThumb", "RThumb"}, {"lShldr", "rShldr"},    {"lhand", "rhand"},
+      {"Hand_L", "Hand_R"},   {"LeftArm", "RightArm"},     {"CC_Base_L_Thigh", "CC_Base_R_Thigh"},
+      {"LThumb", "RThumb"},   {"lShldr", "rShldr"},        {"lhand", "rhand"},
       {"PalmR_L", "PalmR_R"}, {"LowerLeg_L", "LowerLeg_R"}};
   EXPECT_EQ(found, want);
 }
@@ -289,6 +292,28 @@ TEST(CanonicalTest, CanonicalRejectsAMotionOfAnotherRig) {
   Motion m = Motion::RestPose(s, 2, 30);
   m.num_joints = 3;
   EXPECT_FALSE(MakeCanonicalRig(s, m, DefaultRigProfile()).ok());
+  auto rig = MakeCanonicalRig(s, Motion(), DefaultRigProfile());
+  ASSERT_TRUE(rig.ok());
+  EXPECT_THROW(ToCanonical(*rig, m, 0.0), std::invalid_argument);
+  EXPECT_THROW(FromCanonical(*rig, m, 0.0), std::invalid_argument);
+  // A one-joint rig has no height.
+  Skeleton dot;
+  dot.names = {"Root"};
+  dot.parents = {-1};
+  dot.offsets = {Eigen::Vector3d::Zero()};
+  dot.channels = {kSix};
+  auto none = MakeCanonicalRig(dot, Motion(), DefaultRigProfile());
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.status().message().find("vertical extent"), std::string::npos);
+}
+
+TEST(CanonicalTest, ForwardOverrideAlongUpFallsBackToDetection) {
+  RigProfile profile;
+  profile.forward = Eigen::Vector3d::UnitY();
+  auto rig = MakeCanonicalRig(Human(), Motion(), profile);
+  ASSERT_TRUE(rig.ok());
+  EXPECT_EQ(rig->forward_source, "sides");
+  EXPECT_TRUE(rig->source_to_canonical.allFinite());
 }
 
 TEST(CanonicalTest, GroundTravelOfAnInPlaceWalkPointsForward) {
@@ -367,17 +392,15 @@ TEST(CanonicalRealDataTest, EveryWalkAndRunClipMovesTowardPlusZ) {
   int checked = 0;
   for (const ManifestClip& clip : clips) {
     const std::string stem = std::filesystem::path(clip.file).stem().string();
-    const bool forward = stem.find("_walk_") != std::string::npos ||
-                         stem.find("_run_") != std::string::npos ||
-                         stem.find("__Walk") != std::string::npos ||
-                         stem.find("_Walk") != std::string::npos ||
-                         stem.find("__Run") != std::string::npos ||
-                         stem.find("_Run") != std::string::npos;
+    const bool forward =
+        stem.find("_walk_") != std::string::npos || stem.find("_run_") != std::string::npos ||
+        stem.find("__Walk") != std::string::npos || stem.find("_Walk") != std::string::npos ||
+        stem.find("__Run") != std::string::npos || stem.find("_Run") != std::string::npos;
     // Snakes slither with a still lowest point: no foot slide to read the travel from.
     bool straight = forward;
-    for (const char* other : {"Holding", "Snake", "back", "Back", "turn", "Turn", "Trun", "left",
-                              "Left", "right", "Right", "Change", "Stop", "Side", "Hop", "Leap",
-                              "Jump", "Crouch", "Stand", "Crawl"}) {
+    for (const char* other : {"Holding", "Snake", "back",  "Back",   "turn",   "Turn", "Trun",
+                              "left",    "Left",  "right", "Right",  "Change", "Stop", "Side",
+                              "Hop",     "Leap",  "Jump",  "Crouch", "Stand",  "Crawl"}) {
       straight = straight && stem.find(other) == std::string::npos;
     }
     if (!straight) continue;
@@ -390,8 +413,7 @@ TEST(CanonicalRealDataTest, EveryWalkAndRunClipMovesTowardPlusZ) {
     const double ground = EstimateGroundLevel(*rig, bvh->motion);
     const Motion canonical = ToCanonical(*rig, bvh->motion, ground);
     const Motion back = FromCanonical(*rig, canonical, ground);
-    EXPECT_LT(MaxWorldError(bvh->skeleton, bvh->motion, back, rig->motion_root) / rig->height,
-              1e-9)
+    EXPECT_LT(MaxWorldError(bvh->skeleton, bvh->motion, back, rig->motion_root) / rig->height, 1e-9)
         << clip.file;
     // Mocap takes start facing anywhere: measure travel in the frame-0 facing of the root
     // (the root's forward axis is the reference pose's, so this checks the detected forward).

@@ -1,8 +1,8 @@
 #include "skeleton/rest_pose.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "skeleton/kinematics.h"
 #include "skeleton/rotation.h"
@@ -19,7 +19,8 @@ Skeleton LineRig() {
   s.offsets = {{0, 0, 0}, {1, 90, -3}, {15, 0, 0}, {20, 0, 0}, {-40, 0, 0}};
   const std::vector<Channel> six = {Channel::kXposition, Channel::kYposition, Channel::kZposition,
                                     Channel::kZrotation, Channel::kXrotation, Channel::kYrotation};
-  const std::vector<Channel> three = {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation};
+  const std::vector<Channel> three = {Channel::kZrotation, Channel::kXrotation,
+                                      Channel::kYrotation};
   s.channels = {six, six, six, three, three};
   s.end_sites = {{3, {8, 0, 0}}, {4, {-45, 1, 0}}};
   return s;
@@ -116,6 +117,12 @@ TEST(RestPoseTest, RejectsAPoseOfTheWrongSize) {
   auto bad = RebasedRig::Create(s, pose);
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("Spine"), std::string::npos);
+  auto rig = RebasedRig::Create(s, RestPose(s));
+  ASSERT_TRUE(rig.ok());
+  Motion wrong = Motion::RestPose(s, 2, 30);
+  wrong.num_joints = 2;
+  EXPECT_THROW(rig->ToRebased(wrong), std::invalid_argument);
+  EXPECT_THROW(PoseAtFrame(Motion::RestPose(s, 2, 30), 2), std::out_of_range);
 }
 
 }  // namespace

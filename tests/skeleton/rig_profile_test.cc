@@ -1,11 +1,10 @@
 #include "skeleton/rig_profile.h"
 
-#include <filesystem>
-#include <fstream>
-
+#include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <gtest/gtest.h>
+#include <filesystem>
+#include <fstream>
 
 namespace anyrig {
 namespace {
@@ -37,8 +36,8 @@ Skeleton Toy() {
   s.names = {"Hips", "Spine", "Head"};
   s.parents = {-1, 0, 1};
   s.offsets = {{0, 1, 0}, {0, 1, 0}, {0, 1, 0}};
-  s.channels = {{Channel::kXposition, Channel::kYposition, Channel::kZposition,
-                 Channel::kZrotation, Channel::kXrotation, Channel::kYrotation},
+  s.channels = {{Channel::kXposition, Channel::kYposition, Channel::kZposition, Channel::kZrotation,
+                 Channel::kXrotation, Channel::kYrotation},
                 {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation},
                 {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation}};
   return s;
@@ -84,7 +83,8 @@ TEST(RigProfileTest, BadValuesNameTheirKey) {
            {"name: a\nup: +Y\nforward: -Y\n", "forward"},
            {"name: a\nmatch: {joints: many}\n", "match.joints"},
            {"name: a\nreference_pose: {from: somewhere}\n", "reference_pose.from"},
-           {"name: a\nreference_pose: {rotations: {Hips: [1, 2]}}\n", "reference_pose.rotations.Hips"},
+           {"name: a\nreference_pose: {rotations: {Hips: [1, 2]}}\n",
+            "reference_pose.rotations.Hips"},
            {"name: a\nreference_pose: {euler_order: XXY}\n", "reference_pose.euler_order"},
            {"cm_per_unit: 1\n", "name"},
        }) {
@@ -105,6 +105,17 @@ TEST(RigProfileTest, YamlRoundTrips) {
   ASSERT_TRUE(again.ok()) << again.status().message() << "\n" << RigProfileToYaml(*profile);
   EXPECT_EQ(RigProfileToYaml(*again), RigProfileToYaml(*profile));
   EXPECT_EQ(again->reference_pose.rotations_deg.at("Hips"), Eigen::Vector3d(0, 90, 0));
+  // An empty rule and a frame reference survive too.
+  RigProfile other;
+  other.name = "other";
+  other.match.push_back({});
+  other.reference_pose.kind = ReferencePoseKind::kFrame;
+  other.reference_pose.frame = 7;
+  auto parsed = ParseRigProfile(RigProfileToYaml(other), "other.yaml");
+  ASSERT_TRUE(parsed.ok()) << parsed.status().message() << "\n" << RigProfileToYaml(other);
+  ASSERT_EQ(parsed->match.size(), 1u);
+  EXPECT_EQ(parsed->reference_pose.kind, ReferencePoseKind::kFrame);
+  EXPECT_EQ(parsed->reference_pose.frame, 7);
 }
 
 TEST(RigProfileTest, PinnedPoseResolvesAndPinPoseInverts) {
