@@ -78,15 +78,20 @@ const char* const kPlayerJs = R"JS(
     const controls = new THREE.OrbitControls(camera, renderer.domElement);
     controls.enableDamping = true;
 
-    const spacing = 1.6;
+    // Clips stand on a grid of spots, each scaled to unit size: a row for up to three, else
+    // about square.
+    const spacing = 1.6, cell = 0.1;
+    const columns = clips.length <= 3 ? clips.length : Math.ceil(Math.sqrt(clips.length));
+    const rows = Math.ceil(clips.length / columns);
     const up = new THREE.Vector3(0, 1, 0);
     const models = clips.map(function (clip, index) {
       const P = clip.points, unit = 1 / clip.size;
-      const offsetX = (index - (clips.length - 1) / 2) * spacing;
+      const spotX = (index % columns - (columns - 1) / 2) * spacing;
+      const spotZ = (Math.floor(index / columns) - (rows - 1) / 2) * spacing;
       const group = new THREE.Group();
       scene.add(group);
-      const grid = new THREE.GridHelper(4, 20, 0xb4b4ae, 0xd4d4ce);
-      grid.position.x = offsetX;
+      const grid = new THREE.GridHelper(1.4, 14, 0xb4b4ae, 0xd4d4ce);
+      grid.position.set(spotX, 0, spotZ);
       scene.add(grid);
       const radius = 0.012;
       const boneGeometry = new THREE.CylinderGeometry(radius, radius, 1, 8, 1);
@@ -102,26 +107,33 @@ const char* const kPlayerJs = R"JS(
       clip.bones.forEach(function (bone, i) { jointSide[bone[1]] = clip.sides[i]; });
       for (let p = 0; p < P; ++p) joints.setColorAt(p, color.setHex(SIDE_COLORS[jointSide[p]]));
       group.add(bones, joints);
-      // Centre the clip: its start position on the floor goes to (offsetX, 0, 0).
+      // The clip starts on its spot. In place, the root's travel is taken out and the grid
+      // slides under the character instead (a treadmill), so every clip stays in view.
       const q = clip.quantum * unit;
       const origin = [clip.positions[clip.root * 3], clip.positions[clip.root * 3 + 2]];
+      const travel = [0, 0];
+      function place(frame, inPlace) {
+        const i = (frame * P + clip.root) * 3;
+        travel[0] = inPlace ? (clip.positions[i] - origin[0]) * q : 0;
+        travel[1] = inPlace ? (clip.positions[i + 2] - origin[1]) * q : 0;
+        grid.position.set(spotX - (travel[0] % cell), 0, spotZ - (travel[1] % cell));
+      }
       function position(frame, p, out) {
         const i = (frame * P + p) * 3;
-        return out.set(offsetX + (clip.positions[i] - origin[0]) * q, clip.positions[i + 1] * q,
-                       (clip.positions[i + 2] - origin[1]) * q);
+        return out.set(spotX + (clip.positions[i] - origin[0]) * q - travel[0], clip.positions[i + 1] * q,
+                       spotZ + (clip.positions[i + 2] - origin[1]) * q - travel[1]);
       }
-      return { clip: clip, bones: bones, joints: joints, position: position, offsetX: offsetX };
+      return { clip: clip, bones: bones, joints: joints, place: place, position: position };
     });
 
     const duration = Math.max.apply(null, clips.map(function (c) { return c.frames / c.fps; }));
     const a = new THREE.Vector3(), b = new THREE.Vector3(), dir = new THREE.Vector3();
     const m = new THREE.Matrix4(), rot = new THREE.Quaternion(), scale = new THREE.Vector3();
-    const rootCentre = new THREE.Vector3();
-    function pose(seconds) {
-      rootCentre.set(0, 0, 0);
+    function pose(seconds, inPlace) {
       models.forEach(function (model) {
         const clip = model.clip;
         const frame = Math.min(clip.frames - 1, Math.max(0, Math.round(seconds * clip.fps)));
+        model.place(frame, inPlace);
         clip.bones.forEach(function (bone, i) {
           model.position(frame, bone[0], a);
           model.position(frame, bone[1], b);
@@ -139,10 +151,7 @@ const char* const kPlayerJs = R"JS(
         }
         model.bones.instanceMatrix.needsUpdate = true;
         model.joints.instanceMatrix.needsUpdate = true;
-        model.position(frame, clip.root, a);
-        rootCentre.add(a.setY(0.45));
       });
-      return rootCentre.divideScalar(models.length);
     }
 
     const playButton = document.getElementById('play');
@@ -165,19 +174,11 @@ const char* const kPlayerJs = R"JS(
     }
     window.addEventListener('resize', resize);
     resize();
-    const start = pose(0);
-    const width = clips.length * spacing;
-    camera.position.set(start.x + 0.35 * width, 0.85, start.z + 1.2 + 0.45 * width);
-    controls.target.copy(start);
-    const previous = start.clone();
+    const extent = Math.max(columns, rows) * spacing;
+    camera.position.set(0.35 * extent, 0.5 + 0.3 * extent, 0.9 + 0.75 * extent);
+    controls.target.set(0, 0.4, 0);
     function draw() {
-      const centre = pose(seconds);
-      if (follow.checked) {
-        const step = centre.clone().sub(previous);
-        camera.position.add(step);
-        controls.target.add(step);
-      }
-      previous.copy(centre);
+      pose(seconds, follow.checked);
       controls.update();
       renderer.render(scene, camera);
       timeline.value = String(seconds);
@@ -197,7 +198,8 @@ const char* const kPlayerJs = R"JS(
       }
       statusBox.dataset.skeletonPixels = String(count);
     }
-    report('ok', clips.length + ' clip(s), ' + clips.map(function (c) { return c.frames + ' frames, ' + c.joints + ' joints'; }).join('; '));
+    statusBox.title = clips.map(function (c) { return c.label + ': ' + c.frames + ' frames, ' + c.joints + ' joints'; }).join('\n');
+    report('ok', clips.length + (clips.length === 1 ? ' clip' : ' clips'));
     function tick(now) {
       const dt = Math.min(0.1, (now - last) / 1000);
       last = now;
@@ -364,7 +366,7 @@ Result<std::string> BuildViewerPage(const std::vector<RenderClip>& clips,
       "<label>speed <select id=\"speed\"><option value=\"0.25\">0.25x</option>"
       "<option value=\"0.5\">0.5x</option><option value=\"1\" selected>1x</option>"
       "<option value=\"2\">2x</option></select></label>"
-      "<label><input id=\"follow\" type=\"checkbox\" checked> follow</label></div>\n";
+      "<label><input id=\"follow\" type=\"checkbox\" checked> in place</label></div>\n";
   // The bundle must not end the script element early; it contains no "</script" today.
   std::string safe_bundle = bundle;
   for (size_t at = safe_bundle.find("</script"); at != std::string::npos;
