@@ -330,6 +330,39 @@ TEST(CanonicalTest, GroundTravelOfAnInPlaceWalkPointsForward) {
   EXPECT_NEAR(travel.x(), 0.0, 1e-12);
 }
 
+// ---- Example rigs shipped in the repository, then the shared set (skipped without it). ----
+
+std::vector<RigProfile> Profiles();
+
+TEST(CanonicalExamplesTest, EveryExampleRigMatchesAProfileAndRoundTrips) {
+  const std::vector<RigProfile> profiles = Profiles();
+  int checked = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs")) {
+    if (entry.path().extension() != ".bvh") continue;
+    auto bvh = ReadBvhFile(entry.path().string());
+    ASSERT_TRUE(bvh.ok()) << bvh.status().message();
+    const RigProfile* profile = FindRigProfile(profiles, bvh->skeleton);
+    ASSERT_NE(profile, nullptr) << entry.path() << " matches no shipped profile";
+    auto rig = MakeCanonicalRig(bvh->skeleton, bvh->motion, *profile);
+    ASSERT_TRUE(rig.ok()) << entry.path() << ": " << rig.status().message();
+    const double ground = EstimateGroundLevel(*rig, bvh->motion);
+    const Motion canonical = ToCanonical(*rig, bvh->motion, ground);
+    const Motion back = FromCanonical(*rig, canonical, ground);
+    EXPECT_LT(MaxWorldError(bvh->skeleton, bvh->motion, back, rig->motion_root) / rig->height, 1e-9)
+        << entry.path();
+    const double heading = HeadingAngle(canonical.rotation(0, 0) * Eigen::Vector3d::UnitZ());
+    const Eigen::Vector3d travel =
+        AxisRotation(1, -heading * 180.0 / M_PI) * EstimateGroundTravel(rig->skeleton, canonical);
+    if (travel.norm() > 0.02) {
+      EXPECT_LT(std::abs(std::atan2(travel.x(), travel.z())), M_PI / 4)
+          << entry.path() << " (" << profile->name << ") travels toward " << travel.transpose();
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 7);
+}
+
 // ---- Real data: every rig of the shared set (skipped without it). ----
 
 struct ManifestClip {
