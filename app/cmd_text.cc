@@ -61,7 +61,8 @@ bool ParseOptions(const std::vector<std::string>& args, size_t first, Options* o
     if (a == "--ids") {
       options->ids = true;
     } else if ((a == "--file" || a == "-o" || a == "--weights" || a == "--threads" ||
-                a == "--batch") && !has_value) {
+                a == "--batch") &&
+               !has_value) {
       std::cerr << "anyrig text: " << a << " needs a value\n";
       return false;
     } else if (a == "--file") {
@@ -179,9 +180,9 @@ int RunSimilar(const Options& options) {
     std::cerr << "anyrig text similar: " << embeddings.status().message() << "\n";
     return 1;
   }
-  std::printf("%.6f\n", anyrig::text::Cosine(embeddings->data(),
-                                              embeddings->data() + SentenceEncoder::kDim,
-                                              SentenceEncoder::kDim));
+  std::printf("%.6f\n",
+              anyrig::text::Cosine(embeddings->data(), embeddings->data() + SentenceEncoder::kDim,
+                                   SentenceEncoder::kDim));
   return 0;
 }
 

@@ -15,6 +15,10 @@ ANYRIG="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
 
 fail() { echo "prepare-text-encoder: $*" >&2; exit 1; }
 [ -x "$ANYRIG" ] || fail "$ANYRIG not built (run scripts/build.sh)"
+if ! "$ANYRIG" --help | grep -q '^  text '; then
+  echo "prepare-text-encoder: $ANYRIG has no text encoder (ANYRIG_WITH_TORCH=OFF); skipped"
+  exit 0
+fi
 
 # Done already when the weight file loads with this build (format version, every tensor).
 if [ -f "$OUT" ] && "$ANYRIG" text embed --ids --weights "$OUT" "ok" > /dev/null 2>&1; then

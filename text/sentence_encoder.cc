@@ -37,9 +37,9 @@ Result<std::unique_ptr<SentenceEncoder>> SentenceEncoder::Load(const std::string
   auto tokenizer = SentencePieceTokenizer::Load(**module, file->tokenizer_model);
   if (!tokenizer.ok()) return tokenizer.status().WithPrefix(weights_path);
   auto network = std::make_unique<UseLite>(file->arrays);
-  return std::unique_ptr<SentenceEncoder>(new SentenceEncoder(
-      std::make_unique<SentencePieceTokenizer>(std::move(*tokenizer)), std::move(network),
-      options));
+  return std::unique_ptr<SentenceEncoder>(
+      new SentenceEncoder(std::make_unique<SentencePieceTokenizer>(std::move(*tokenizer)),
+                          std::move(network), options));
 }
 
 Result<std::vector<int>> SentenceEncoder::Tokenize(std::string_view text) const {
@@ -76,7 +76,7 @@ Result<std::vector<float>> SentenceEncoder::EmbedUncached(
 
 Result<std::vector<float>> SentenceEncoder::Embed(const std::vector<std::string>& sentences) {
   std::vector<float> out(sentences.size() * kDim);
-  std::vector<std::string> missing;                        // distinct texts not in the cache
+  std::vector<std::string> missing;                           // distinct texts not in the cache
   std::unordered_map<std::string, std::vector<size_t>> rows;  // missing text -> its rows in out
   {
     std::lock_guard<std::mutex> lock(cache_mutex_);

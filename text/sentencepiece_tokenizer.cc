@@ -30,9 +30,9 @@ bool IsValidUtf8(std::string_view text) {
   size_t i = 0;
   while (i < text.size()) {
     const unsigned char lead = text[i];
-    const int extra = lead < 0x80 ? 0
-                      : (lead >> 5) == 0x6 ? 1
-                      : (lead >> 4) == 0xe ? 2
+    const int extra = lead < 0x80           ? 0
+                      : (lead >> 5) == 0x6  ? 1
+                      : (lead >> 4) == 0xe  ? 2
                       : (lead >> 3) == 0x1e ? 3
                                             : -1;
     if (extra < 0 || i + extra >= text.size() + (extra == 0 ? 1 : 0)) return false;
@@ -173,9 +173,9 @@ Result<const SpmModule*> SpmModule::Open(const std::string& path) {
   if (get_api == nullptr) return Status::Error(path + ": no symbol " ANYRIG_SPM_API_SYMBOL);
   const AnyrigSpmApi* api = get_api();
   if (api == nullptr || api->version != ANYRIG_SPM_API_VERSION) {
-    return Status::Error(path + ": module API version " +
-                         std::to_string(api ? api->version : -1) + ", expected " +
-                         std::to_string(ANYRIG_SPM_API_VERSION) + " (stale build?)");
+    return Status::Error(path + ": module API version " + std::to_string(api ? api->version : -1) +
+                         ", expected " + std::to_string(ANYRIG_SPM_API_VERSION) +
+                         " (stale build?)");
   }
   const SpmModule* module = new SpmModule(api, path);  // lives as long as the process
   opened.emplace(path, module);

@@ -78,7 +78,7 @@ class SentencePieceTokenizer {
 
   const SpmModule* module_;
   std::unique_ptr<AnyrigSpmProcessor, ProcessorDeleter> processor_;
-  int separator_id_ = -1;  // the piece U+2581 alone
+  int separator_id_ = -1;                      // the piece U+2581 alone
   std::vector<bool> zero_score_prefix_piece_;  // by id: starts with U+2581, score 0, not alone
 };
 

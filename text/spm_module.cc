@@ -71,8 +71,8 @@ class ProtoWriter {
 };
 
 int BuildUnigramModel(int count, const char* const* pieces, const float* scores, const int* types,
-                      const char* normalization_rule, char** model, size_t* model_size,
-                      char* error, size_t error_size) {
+                      const char* normalization_rule, char** model, size_t* model_size, char* error,
+                      size_t error_size) {
   try {
     if (count <= 0 || pieces == nullptr || scores == nullptr || types == nullptr) {
       return Fail("build_unigram_model: empty vocabulary", error, error_size);
@@ -146,8 +146,8 @@ int Encode(const AnyrigSpmProcessor* processor, const char* text, size_t text_si
   }
 }
 
-const AnyrigSpmApi kApi = {ANYRIG_SPM_API_VERSION, BuildUnigramModel, FreeBuffer, Load, Unload,
-                           Encode};
+const AnyrigSpmApi kApi = {
+    ANYRIG_SPM_API_VERSION, BuildUnigramModel, FreeBuffer, Load, Unload, Encode};
 
 }  // namespace
 

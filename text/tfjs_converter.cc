@@ -3,10 +3,9 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
 
 #include "text/use_lite.h"
 
@@ -53,18 +52,19 @@ std::map<std::string, Source> SourceNames() {
       {1, 128}};
   for (int l = 0; l < 2; ++l) {
     const std::string ours = "layer" + std::to_string(l) + "/";
-    const std::string layer = std::string(kEncode) + "Layer_" + std::to_string(l) +
-                              "/TransformerLayer/";
-    const std::string stack = std::string(kEncode) + "TransformerStack/Layer_" +
-                              std::to_string(l) + "/TransformerLayer/";
+    const std::string layer =
+        std::string(kEncode) + "Layer_" + std::to_string(l) + "/TransformerLayer/";
+    const std::string stack =
+        std::string(kEncode) + "TransformerStack/Layer_" + std::to_string(l) + "/TransformerLayer/";
     const std::string variables = std::string(kVariables) + "Layer_" + std::to_string(l) +
                                   "/TransformerLayer/MultiheadAttention/";
     add(ours + "attention_norm/scale",
         layer + "layer_prepostprocess/layer_norm/layer_norm_scale/ConcatPartitions/concat");
     add(ours + "attention_norm/bias",
         layer + "layer_prepostprocess/layer_norm/layer_norm_bias/ConcatPartitions/concat");
-    for (const auto& [name, tf] : {std::pair<std::string, std::string>{"qkv", "qkv_transform_single"},
-                                   {"attention_output", "output_transform_single"}}) {
+    for (const auto& [name, tf] :
+         {std::pair<std::string, std::string>{"qkv", "qkv_transform_single"},
+          {"attention_output", "output_transform_single"}}) {
       std::vector<int64_t> kernel = shapes.at(ours + name + "/weight");
       kernel.insert(kernel.begin(), {1, 1});
       m[ours + name + "/weight"] = Source{variables + tf + "/kernel/part_0", kernel};
@@ -123,17 +123,17 @@ std::vector<ExpectedConstant> ExpectedConstants() {
 // this graph.
 const std::map<std::string, int>& ExpectedOps() {
   static const std::map<std::string, int> ops = {
-      {"Add", 17},        {"BatchMatMul", 4}, {"BiasAdd", 10},     {"Cast", 6},
-      {"ConcatV2", 12},   {"Const", 61},      {"Conv2D", 4},       {"Cos", 1},
-      {"ExpandDims", 12}, {"GatherNd", 4},    {"GatherV2", 11},    {"Greater", 1},
-      {"Less", 2},        {"LogicalNot", 1},  {"MatMul", 6},       {"Max", 1},
-      {"Maximum", 3},     {"Mean", 8},        {"Mul", 14},         {"Pack", 12},
-      {"Placeholder", 2}, {"Prod", 8},        {"Range", 1},        {"RealDiv", 1},
-      {"Relu", 2},        {"Reshape", 21},    {"Rsqrt", 5},        {"ScatterNd", 5},
-      {"Shape", 21},      {"Sin", 1},         {"Slice", 2},        {"Softmax", 2},
-      {"SparseToDense", 1}, {"SplitV", 2},    {"Square", 5},       {"Squeeze", 6},
-      {"StridedSlice", 24}, {"Sub", 4},       {"Sum", 3},          {"Tanh", 1},
-      {"Transpose", 8},   {"Where", 2}};
+      {"Add", 17},          {"BatchMatMul", 4}, {"BiasAdd", 10},  {"Cast", 6},
+      {"ConcatV2", 12},     {"Const", 61},      {"Conv2D", 4},    {"Cos", 1},
+      {"ExpandDims", 12},   {"GatherNd", 4},    {"GatherV2", 11}, {"Greater", 1},
+      {"Less", 2},          {"LogicalNot", 1},  {"MatMul", 6},    {"Max", 1},
+      {"Maximum", 3},       {"Mean", 8},        {"Mul", 14},      {"Pack", 12},
+      {"Placeholder", 2},   {"Prod", 8},        {"Range", 1},     {"RealDiv", 1},
+      {"Relu", 2},          {"Reshape", 21},    {"Rsqrt", 5},     {"ScatterNd", 5},
+      {"Shape", 21},        {"Sin", 1},         {"Slice", 2},     {"Softmax", 2},
+      {"SparseToDense", 1}, {"SplitV", 2},      {"Square", 5},    {"Squeeze", 6},
+      {"StridedSlice", 24}, {"Sub", 4},         {"Sum", 3},       {"Tanh", 1},
+      {"Transpose", 8},     {"Where", 2}};
   return ops;
 }
 

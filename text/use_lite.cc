@@ -13,8 +13,8 @@ constexpr int kTokenDim = 256;
 constexpr int kFfnDim = 1536;
 constexpr int kHeads = 4;
 constexpr float kLayerNormEpsilon = 1e-6f;
-constexpr float kMaskBias = -1e9f;       // added to attention logits of padding keys
-constexpr float kL2Epsilon = 1e-12f;     // l2_normalize floor on the squared norm
+constexpr float kMaskBias = -1e9f;    // added to attention logits of padding keys
+constexpr float kL2Epsilon = 1e-12f;  // l2_normalize floor on the squared norm
 
 torch::Tensor ToTensor(const FloatArray& array) {
   return torch::from_blob(const_cast<float*>(array.values.data()), array.shape, torch::kFloat32)
@@ -35,9 +35,9 @@ torch::Tensor LayerNorm(const torch::Tensor& x, const torch::Tensor& scale,
 struct UseLite::Weights {
   struct Layer {
     torch::Tensor attention_norm_scale, attention_norm_bias;
-    torch::Tensor qkv_weight, qkv_bias;                        // [d, 3d], [3d]
-    torch::Tensor output_weight, output_bias;                  // [d, 512], [512]
-    torch::Tensor residual_weight, residual_bias;              // layer 0 only: [256, 512]
+    torch::Tensor qkv_weight, qkv_bias;            // [d, 3d], [3d]
+    torch::Tensor output_weight, output_bias;      // [d, 512], [512]
+    torch::Tensor residual_weight, residual_bias;  // layer 0 only: [256, 512]
     torch::Tensor ffn_norm_scale, ffn_norm_bias;
     torch::Tensor ffn_in_weight, ffn_in_bias, ffn_out_weight, ffn_out_bias;
   };
@@ -148,9 +148,9 @@ std::vector<float> UseLite::Forward(const std::vector<std::vector<int>>& batch) 
   const torch::Tensor scaled =
       positions.to(torch::kFloat32).unsqueeze(1) * w.inv_timescales.unsqueeze(0);
   const torch::Tensor signal = torch::cat({torch::sin(scaled), torch::cos(scaled)}, 1);
-  const torch::Tensor embedded = w.embeddings.index_select(0, ids.reshape({-1}))
-                                     .reshape({batch_size, length, kTokenDim}) *
-                                 mask_f;
+  const torch::Tensor embedded =
+      w.embeddings.index_select(0, ids.reshape({-1})).reshape({batch_size, length, kTokenDim}) *
+      mask_f;
   // The graph adds the scattered embedding to (embedding + timing signal): 2x + t on tokens,
   // 0 on padding.
   torch::Tensor hidden = (embedded + (embedded + signal.unsqueeze(0))) * mask_f;  // [B, L, 256]
@@ -185,14 +185,16 @@ std::vector<float> UseLite::Forward(const std::vector<std::vector<int>>& batch) 
     hidden = attention + residual;
     const torch::Tensor ffn_input = LayerNorm(hidden, layer.ffn_norm_scale, layer.ffn_norm_bias);
     const torch::Tensor ffn =
-        torch::matmul(torch::relu(torch::matmul(ffn_input, layer.ffn_in_weight) + layer.ffn_in_bias),
-                      layer.ffn_out_weight) +
+        torch::matmul(
+            torch::relu(torch::matmul(ffn_input, layer.ffn_in_weight) + layer.ffn_in_bias),
+            layer.ffn_out_weight) +
         layer.ffn_out_bias;
     hidden = hidden + ffn * mask_f;
   }
   const torch::Tensor counts = lengths.clamp_min(1).to(torch::kFloat32).unsqueeze(1);  // [B, 1]
-  const torch::Tensor pooled = (hidden * mask_f).sum(1) / counts;                     // [B, 512]
-  const torch::Tensor projected = torch::tanh(torch::matmul(pooled, w.pooled_weight) + w.pooled_bias);
+  const torch::Tensor pooled = (hidden * mask_f).sum(1) / counts;                      // [B, 512]
+  const torch::Tensor projected =
+      torch::tanh(torch::matmul(pooled, w.pooled_weight) + w.pooled_bias);
   const torch::Tensor normalized =
       projected * torch::rsqrt(projected.square().sum(-1, true).clamp_min(kL2Epsilon));
   const torch::Tensor contiguous = normalized.contiguous();

@@ -47,9 +47,9 @@ bool WriteStringAttribute(hid_t object, const std::string& name, const std::stri
   H5Tset_size(type.get(), value.empty() ? 1 : value.size());
   H5Tset_strpad(type.get(), H5T_STR_NULLPAD);
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
-  Handle attribute(H5Acreate2(object, name.c_str(), type.get(), space.get(), H5P_DEFAULT,
-                              H5P_DEFAULT),
-                   H5Aclose);
+  Handle attribute(
+      H5Acreate2(object, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+      H5Aclose);
   if (!attribute.ok()) return false;
   const std::string stored = value.empty() ? std::string(1, '\0') : value;
   return H5Awrite(attribute.get(), type.get(), stored.data()) >= 0;
@@ -117,8 +117,8 @@ Status WriteWeightFile(const std::string& path, const WeightFile& file) {
                              ShapeText(array.shape));
       }
       const std::vector<hsize_t> dims(array.shape.begin(), array.shape.end());
-      ok = ok && WriteDataset(h5.get(), lcpl.get(), name, H5T_NATIVE_FLOAT, dims,
-                              array.values.data());
+      ok = ok &&
+           WriteDataset(h5.get(), lcpl.get(), name, H5T_NATIVE_FLOAT, dims, array.values.data());
     }
     const std::vector<hsize_t> bytes = {file.tokenizer_model.size()};
     ok = ok && WriteDataset(h5.get(), lcpl.get(), kTokenizerDataset, H5T_NATIVE_UINT8, bytes,
@@ -206,8 +206,7 @@ Status WriteEmbeddingFile(const std::string& path, const std::vector<std::string
   SilenceHdf5();
   if (embeddings.size() != sentences.size() * static_cast<size_t>(dim)) {
     return Status::Error(path + ": " + std::to_string(embeddings.size()) + " values for " +
-                         std::to_string(sentences.size()) + " sentences of " +
-                         std::to_string(dim));
+                         std::to_string(sentences.size()) + " sentences of " + std::to_string(dim));
   }
   const std::string temp = path + ".tmp" + std::to_string(getpid());
   {
@@ -222,8 +221,7 @@ Status WriteEmbeddingFile(const std::string& path, const std::vector<std::string
     std::vector<const char*> pointers;
     for (const std::string& s : sentences) pointers.push_back(s.c_str());
     const std::vector<hsize_t> count = {sentences.size()};
-    ok = ok && WriteDataset(h5.get(), H5P_DEFAULT, "sentences", type.get(), count,
-                            pointers.data());
+    ok = ok && WriteDataset(h5.get(), H5P_DEFAULT, "sentences", type.get(), count, pointers.data());
     ok = ok && H5Fflush(h5.get(), H5F_SCOPE_GLOBAL) >= 0;
     if (!ok) {
       std::remove(temp.c_str());

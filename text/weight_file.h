@@ -20,7 +20,7 @@ struct FloatArray {
 
 struct WeightFile {
   int format_version = 0;
-  std::map<std::string, std::string> attributes;  // free text: source package, converter
+  std::map<std::string, std::string> attributes;  // provenance text; written, not read back
   std::map<std::string, FloatArray> arrays;       // "layer0/qkv/weight" -> [256, 768]
   std::string tokenizer_model;                    // serialised SentencePiece ModelProto
 };

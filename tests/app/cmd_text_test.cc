@@ -38,8 +38,8 @@ class CmdTextTest : public ::testing::Test {
   // Runs `anyrig ARGS` (ARGS already shell-quoted).
   RunResult Run(const std::string& args) {
     const std::string out = dir_ + "/stdout", err = dir_ + "/stderr";
-    const std::string command = std::string("'") + ANYRIG_BINARY + "' " + args + " > '" + out +
-                                "' 2> '" + err + "'";
+    const std::string command =
+        std::string("'") + ANYRIG_BINARY + "' " + args + " > '" + out + "' 2> '" + err + "'";
     const int status = std::system(command.c_str());
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, Slurp(out), Slurp(err)};
   }
@@ -66,9 +66,7 @@ TEST_F(CmdTextTest, EmbedPrintsOneJsonArrayPerSentence) {
 }
 
 TEST_F(CmdTextTest, IdsFileAndHdf5Output) {
-  {
-    std::ofstream(dir_ + "/in.txt") << "a dog runs\n:\n";
-  }
+  { std::ofstream(dir_ + "/in.txt") << "a dog runs\n:\n"; }
   const RunResult ids = Run("text embed --ids --file '" + dir_ + "/in.txt' 'héllo'");
   ASSERT_EQ(ids.exit_code, 0) << ids.err;
   // Arguments first, then the file's lines; the same ids as the JavaScript tokenizer.

@@ -70,20 +70,24 @@ TEST(SentenceEncoderTest, MatchesTheJavaScriptPackage) {
   double worst = 1.0;
   std::string worst_text;
   for (size_t i = 0; i < references.size(); ++i) {
-    const double cosine = Cosine(embeddings->data() + i * SentenceEncoder::kDim,
-                                 expected.data() + i * SentenceEncoder::kDim, SentenceEncoder::kDim);
+    const double cosine =
+        Cosine(embeddings->data() + i * SentenceEncoder::kDim,
+               expected.data() + i * SentenceEncoder::kDim, SentenceEncoder::kDim);
     EXPECT_GE(cosine, 0.9999) << references[i].kind << " \"" << references[i].text << "\"";
     if (cosine < worst) {
       worst = cosine;
       worst_text = references[i].text.substr(0, 60);
     }
   }
-  std::printf("parity: ids identical for %d of %zu sentences; worst cosine %.9f, 1 - cos = %.2e "
-              "(\"%s\")\n", ids_equal, references.size(), worst, 1.0 - worst, worst_text.c_str());
+  std::printf(
+      "parity: ids identical for %d of %zu sentences; worst cosine %.9f, 1 - cos = %.2e "
+      "(\"%s\")\n",
+      ids_equal, references.size(), worst, 1.0 - worst, worst_text.c_str());
 }
 
 TEST(SentenceEncoderTest, EmbeddingsAreUnitVectorsAndBatchIndependent) {
-  const std::vector<std::string> texts = {"a dog runs", "", "a person walks forward slowly and "
+  const std::vector<std::string> texts = {"a dog runs", "",
+                                          "a person walks forward slowly and "
                                           "then turns around to wave at a friend"};
   auto batched = Encoder().EmbedUncached(texts);
   ASSERT_TRUE(batched.ok());

@@ -12,8 +12,8 @@
 #include <sstream>
 
 #include "text/sentence_encoder.h"
-#include "text/weight_file.h"
 #include "text/use_lite.h"
+#include "text/weight_file.h"
 
 namespace anyrig::text {
 namespace {
@@ -22,17 +22,27 @@ namespace fs = std::filesystem;
 
 // A tiny vocabulary in the USE layout: ids 0-5 reserved.
 std::vector<VocabEntry> TinyVocab() {
-  return {{"\xef\xbf\xbd", 0.0f}, {"<s>", 0.0f}, {"</s>", 0.0f}, {"extra_token_id_1", 0.0f},
-          {"extra_token_id_2", 0.0f}, {"extra_token_id_3", 0.0f},
-          {"\xe2\x96\x81", -2.0f},          // 6: U+2581
-          {"\xe2\x96\x81" "a", -1.0f},      // 7
-          {"b", -3.0f},                     // 8
-          {"\xe2\x96\x81" "ab", -2.5f},     // 9
-          {"\xe2\x96\x81" ":", std::nullopt},  // 10: null score, like vocab.json's
-          {":", std::nullopt},              // 11
-          {"b", -4.0f},                     // 12: duplicate of 8; the last copy wins
-          {"a", -5.0f},                     // 13
-          {"\xc3\xa9", -1.0f}};             // 14: precomposed e-acute
+  return {{"\xef\xbf\xbd", 0.0f},
+          {"<s>", 0.0f},
+          {"</s>", 0.0f},
+          {"extra_token_id_1", 0.0f},
+          {"extra_token_id_2", 0.0f},
+          {"extra_token_id_3", 0.0f},
+          {"\xe2\x96\x81", -2.0f},  // 6: U+2581
+          {"\xe2\x96\x81"
+           "a",
+           -1.0f},       // 7
+          {"b", -3.0f},  // 8
+          {"\xe2\x96\x81"
+           "ab",
+           -2.5f},  // 9
+          {"\xe2\x96\x81"
+           ":",
+           std::nullopt},        // 10: null score, like vocab.json's
+          {":", std::nullopt},   // 11
+          {"b", -4.0f},          // 12: duplicate of 8; the last copy wins
+          {"a", -5.0f},          // 13
+          {"\xc3\xa9", -1.0f}};  // 14: precomposed e-acute
 }
 
 const SpmModule& Module() {
@@ -59,11 +69,14 @@ TEST(SentencePieceTokenizerTest, FollowsTheJavaScriptRules) {
   const SentencePieceTokenizer tokenizer = TinyTokenizer();
   EXPECT_EQ(Ids(tokenizer, ""), std::vector<int>{});
   EXPECT_EQ(Ids(tokenizer, "ab"), (std::vector<int>{9}));
-  EXPECT_EQ(Ids(tokenizer, "a b"), (std::vector<int>{7, 6, 12}));  // duplicate: last id
+  EXPECT_EQ(Ids(tokenizer, "a b"), (std::vector<int>{7, 6, 12}));      // duplicate: last id
   EXPECT_EQ(Ids(tokenizer, "a  b"), (std::vector<int>{7, 6, 6, 12}));  // spaces kept
   EXPECT_EQ(Ids(tokenizer, " a"), (std::vector<int>{6, 7}));
   // Unknown characters: one id 0 for a run of them.
-  EXPECT_EQ(Ids(tokenizer, "a\xf0\x9f\x98\x80\xf0\x9f\x98\x80" "b"), (std::vector<int>{7, 0, 12}));
+  EXPECT_EQ(Ids(tokenizer,
+                "a\xf0\x9f\x98\x80\xf0\x9f\x98\x80"
+                "b"),
+            (std::vector<int>{7, 0, 12}));
   // NFKC: e + combining acute composes to the precomposed piece.
   EXPECT_EQ(Ids(tokenizer, "a \x65\xcc\x81"), (std::vector<int>{7, 6, 14}));
   // A zero-score first piece loses to the separator alone (JavaScript's best == 0 rule)...
@@ -76,7 +89,7 @@ TEST(SentencePieceTokenizerTest, RejectsInvalidUtf8) {
   const SentencePieceTokenizer tokenizer = TinyTokenizer();
   EXPECT_FALSE(tokenizer.Encode("a\xff").ok());
   EXPECT_FALSE(tokenizer.Encode("\xc3").ok());
-  EXPECT_FALSE(tokenizer.Encode("\xc0\xaf").ok());  // overlong '/'
+  EXPECT_FALSE(tokenizer.Encode("\xc0\xaf").ok());      // overlong '/'
   EXPECT_FALSE(tokenizer.Encode("\xed\xa0\x80").ok());  // surrogate
 }
 
@@ -122,7 +135,8 @@ TEST(SpmModuleTest, FoundInBuildTreeAndInstalledLayout) {
   ASSERT_TRUE(from_build.ok()) << from_build.status().message();
 
   // An installed tree: <prefix>/bin/anyrig and <prefix>/lib/anyrig/anyrig_spm.so.
-  const fs::path prefix = fs::temp_directory_path() / ("anyrig_spm_test_" + std::to_string(getpid()));
+  const fs::path prefix =
+      fs::temp_directory_path() / ("anyrig_spm_test_" + std::to_string(getpid()));
   fs::create_directories(prefix / "bin");
   fs::create_directories(prefix / "lib/anyrig");
   fs::copy_file(*from_build, prefix / "lib/anyrig/anyrig_spm.so",

@@ -74,9 +74,7 @@ TEST_F(WeightFileTest, ErrorsNameTheTensor) {
 
 TEST_F(WeightFileTest, RejectsBadInput) {
   EXPECT_FALSE(ReadWeightFile(Path("none.h5"), 3, shapes_).ok());
-  {
-    std::ofstream(Path("text.h5")) << "not hdf5";
-  }
+  { std::ofstream(Path("text.h5")) << "not hdf5"; }
   EXPECT_FALSE(ReadWeightFile(Path("text.h5"), 3, shapes_).ok());
   file_.arrays["vector"].values.push_back(1.0f);  // 3 values for shape [2]
   EXPECT_FALSE(WriteWeightFile(Path("bad.h5"), file_).ok());
