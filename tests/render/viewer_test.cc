@@ -74,8 +74,9 @@ int RunBrowser(const std::string& page, const std::string& hash, const std::stri
                const std::string& out, const std::string& profile) {
   fs::remove_all(profile);
   const std::string command =
-      "timeout 25 " + Chromium() +
-      " --headless --no-sandbox --disable-gpu --enable-unsafe-swiftshader --disable-quic"
+      "timeout 45 " + Chromium() +
+      " --headless --no-sandbox --disable-gpu --enable-unsafe-swiftshader --disable-quic "
+      "--disable-dev-shm-usage"
       " --no-first-run --disable-background-networking --disable-component-update --disable-sync"
       " --hide-scrollbars --window-size=800,500 --user-data-dir=" +
       profile + " " + mode + " file://" + fs::absolute(page).string() + hash + " > " + out +
