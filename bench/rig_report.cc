@@ -382,7 +382,16 @@ int main(int argc, char** argv) {
       char unit[16] = "?";
       if (rig->cm_per_unit) std::snprintf(unit, sizeof(unit), "%.3g", *rig->cm_per_unit);
       const std::string forward = AxisName(rig->forward);
+      // "pinned: quaternius/Fox__Idle.bvh frame 0" -> "pinned Fox__Idle f0".
       std::string reference = rig->reference_source;
+      const std::string pinned = "pinned: ";
+      if (reference.rfind(pinned, 0) == 0) {
+        std::string rest = reference.substr(pinned.size());
+        const size_t space = rest.find(' ');
+        std::string frame = space == std::string::npos ? "" : rest.substr(space + 1);
+        if (frame.rfind("frame ", 0) == 0) frame = "f" + frame.substr(6);
+        reference = "pinned " + Stem(rest.substr(0, space)) + " " + frame;
+      }
       if (reference.size() > 30) reference = reference.substr(0, 27) + "...";
       std::printf(
           "%-16s %4d %9.3f %7s %6s %-11s %-3s %-18s %-6s %-30s %9.3f %5d %4.0f %8.1e %7s %s%s\n",
