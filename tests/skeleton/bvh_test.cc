@@ -714,6 +714,94 @@ TEST(BvhWriteTest, BadOrderOrMismatchedMotionIsRejected) {
 }
 
 // ----------------------------------------------------------------------------------------------
+// Cross-check with another tool: three.js's BVHLoader (installed by scripts/prepare-viewer.sh)
+// must place every joint of a portable file where anyrig's FK does. It adds position channels
+// to OFFSETs, so a Bandai file as read (positions on every joint) must come out wrong there.
+
+// Largest distance, relative to the rig's radius, between three.js's joint positions for
+// `bvh_path` and anyrig's for `reference` (every frame). Negative when three.js is missing.
+double ThreeJsError(const std::string& bvh_path, const BvhFile& reference, const std::string& dir) {
+  const std::string three = std::string(ANYRIG_SOURCE_DIR) + "/third_party/npm/node_modules/three";
+  if (std::system("command -v node > /dev/null 2>&1") != 0) return -1;
+  if (!std::ifstream(three + "/examples/jsm/loaders/BVHLoader.js")) return -1;
+  const WorldMotion w = ForwardKinematics(reference.skeleton, reference.motion);
+  std::ofstream json(dir + "/ref.json");
+  json.precision(17);
+  json << "{\"fps\": " << reference.motion.fps << ", \"frames\": [";
+  for (int t = 0; t < w.num_frames; ++t) {
+    json << (t ? ",[" : "[");
+    for (int j = 0; j < w.num_joints; ++j) {
+      const Eigen::Vector3d& p = w.position(t, j);
+      json << (j ? ",[" : "[") << p.x() << "," << p.y() << "," << p.z() << "]";
+    }
+    json << "]";
+  }
+  json << "]}\n";
+  json.close();
+  std::ofstream script(dir + "/check.mjs");
+  script << "import fs from 'fs';\n"
+            "import * as THREE from '"
+         << three
+         << "/build/three.module.js';\n"
+            "import { BVHLoader } from '"
+         << three
+         << "/examples/jsm/loaders/BVHLoader.js';\n"
+            "const ref = JSON.parse(fs.readFileSync(process.argv[3], 'utf8'));\n"
+            "const bvh = new BVHLoader().parse(fs.readFileSync(process.argv[2], 'utf8'));\n"
+            "const bones = bvh.skeleton.bones.filter(b => b.name !== 'ENDSITE');\n"
+            "const group = new THREE.Group(); group.add(bvh.skeleton.bones[0]);\n"
+            "const mixer = new THREE.AnimationMixer(group);\n"
+            "const action = mixer.clipAction(bvh.clip);\n"
+            "action.setLoop(THREE.LoopOnce); action.clampWhenFinished = true; action.play();\n"
+            "let worst = 0, radius = 1e-12; const v = new THREE.Vector3();\n"
+            "ref.frames.forEach((frame, t) => {\n"
+            "  mixer.setTime(t / ref.fps); group.updateMatrixWorld(true);\n"
+            "  bones.forEach((b, j) => {\n"
+            "    b.getWorldPosition(v); const p = frame[j], r = frame[0];\n"
+            "    worst = Math.max(worst, Math.hypot(v.x - p[0], v.y - p[1], v.z - p[2]));\n"
+            "    radius = Math.max(radius, Math.hypot(p[0] - r[0], p[1] - r[1], p[2] - r[2]));\n"
+            "  });\n"
+            "});\n"
+            "console.log(bones.length === ref.frames[0].length ? worst / radius : 1e300);\n";
+  script.close();
+  const std::string out = dir + "/three.txt";
+  const std::string cmd =
+      "node '" + dir + "/check.mjs' '" + bvh_path + "' '" + dir + "/ref.json' > '" + out + "' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream result(out);
+  double error = 1e300;
+  result >> error;
+  EXPECT_EQ(rc, 0) << "three.js check failed; output in " << out;
+  for (const char* f : {"/ref.json", "/check.mjs", "/three.txt"}) std::remove((dir + f).c_str());
+  return error;
+}
+
+TEST(BvhThreeJsTest, PortableFilesReadAlikeInThreeJs) {
+  const std::string dir = TempDir();
+  for (const char* rig : {"human_bandai_walk.bvh", "human_accad_walk.bvh", "fox_walk.bvh"}) {
+    Result<BvhFile> a = ReadBvhFile(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/" + rig);
+    ASSERT_TRUE(a.ok()) << a.status().message();
+    BvhWriteOptions portable;
+    portable.keep_layout = false;
+    const std::string path = dir + "/portable.bvh";
+    ASSERT_TRUE(WriteBvhFile(path, a->skeleton, a->motion, portable).ok());
+    const double error = ThreeJsError(path, *a, dir);
+    if (error < 0) {
+      rmdir(dir.c_str());
+      GTEST_SKIP() << "node or three.js (scripts/prepare-viewer.sh) not installed";
+    }
+    EXPECT_LT(error, 1e-5) << rig;
+    if (std::string(rig) == "human_bandai_walk.bvh") {
+      // The source layout (positions replacing OFFSETs on every joint) is what three.js misreads.
+      EXPECT_GT(ThreeJsError(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/" + rig, *a, dir),
+                0.05);
+    }
+    std::remove(path.c_str());
+  }
+  rmdir(dir.c_str());
+}
+
+// ----------------------------------------------------------------------------------------------
 // The real corpus: every clip loads, and keep-layout writing round-trips.
 
 TEST(BvhCorpusTest, EveryManifestClipLoadsAndRoundTrips) {
