@@ -129,9 +129,13 @@ int main(int argc, char** argv) {
   // the 26-D dynamic features of the canonical motion, as the data pipeline does.
   std::vector<anyrig::RigProfile> profiles;
   const std::string profiles_dir = std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs";
-  if (anyrig::Result<std::vector<anyrig::RigProfile>> loaded = anyrig::LoadRigProfiles(profiles_dir);
+  if (anyrig::Result<std::vector<anyrig::RigProfile>> loaded =
+          anyrig::LoadRigProfiles(profiles_dir);
       loaded.ok()) {
     profiles = std::move(loaded).value();
+  } else {
+    std::fprintf(stderr, "bench_skeleton: no rig profiles (%s); using the default profile\n",
+                 loaded.status().message().c_str());
   }
   std::vector<anyrig::CanonicalRig> rigs;
   rigs.reserve(parsed.size());
@@ -186,8 +190,9 @@ int main(int argc, char** argv) {
   Row("BVH write", written_bytes / 1e6 / best_write, "MB/s", note);
   std::snprintf(note, sizeof(note), "%.2e joint-frames/s", total_joint_frames / best_fk);
   Row("forward kinematics", total_frames / best_fk, "frames/s", note);
-  std::snprintf(note, sizeof(note), "ground + ToCanonical; rigs built once in %.2f s (%zu profiles)",
-                rig_seconds, profiles.size());
+  std::snprintf(note, sizeof(note),
+                "ground + ToCanonical; rigs built once in %.2f s (%zu profiles)", rig_seconds,
+                profiles.size());
   Row("canonical form", total_frames / best_canonical, "frames/s", note);
   std::snprintf(note, sizeof(note), "%.2e joint-frames/s, 26 channels, canonical motion",
                 total_joint_frames / best_features);
