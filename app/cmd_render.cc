@@ -27,7 +27,8 @@ const std::vector<OptionSpec>& RenderSpecs() {
       {"--view", "", "VIEW",
        "auto (three-quarter, default), front, side or top; relative to "
        "the way each character faces"},
-      {"--up", "", "AXIS", "vertical axis of the files: y (default) or z"},
+      {"--up", "", "AXIS",
+       "vertical axis: auto (default; found from the legs by skeleton/canonical.h), y or z"},
       {"--title", "", "TEXT", "title (default: the first file's caption in a data manifest)"},
       {"--label", "", "TEXT", "panel label, once per file in order (default: file name)"},
       {"--sheet", "", "N", "contact sheet: frames per file, evenly spaced (default 6)"},

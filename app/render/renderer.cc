@@ -364,9 +364,10 @@ Result<View> ParseView(const std::string& text) {
 }
 
 Result<UpAxis> ParseUpAxis(const std::string& text) {
+  if (text == "auto") return UpAxis::kAuto;
   if (text == "y" || text == "Y") return UpAxis::kY;
   if (text == "z" || text == "Z") return UpAxis::kZ;
-  return Status::Error("--up: expected y or z, got '" + text + "'");
+  return Status::Error("--up: expected auto, y or z, got '" + text + "'");
 }
 
 Status ParseSize(const std::string& text, int* width, int* height) {

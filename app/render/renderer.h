@@ -19,7 +19,7 @@ namespace anyrig::render {
 enum class View { kAuto, kFront, kSide, kTop };
 
 Result<View> ParseView(const std::string& text);      // "auto", "front", "side", "top"
-Result<UpAxis> ParseUpAxis(const std::string& text);  // "y", "z"
+Result<UpAxis> ParseUpAxis(const std::string& text);  // "auto", "y", "z"
 // "WxH" with 16 <= W, H <= 8192.
 Status ParseSize(const std::string& text, int* width, int* height);
 // "a:b" (frames a..b-1), "a:" or ":b"; *end is -1 for open ranges.
@@ -39,7 +39,7 @@ struct RenderOptions {
   int first_frame = 0;  // source frames [first_frame, end_frame) of every clip
   int end_frame = -1;   // -1: to each clip's last frame
   View view = View::kAuto;
-  UpAxis up = UpAxis::kY;
+  UpAxis up = UpAxis::kAuto;
   std::string title;     // empty: the first clip's caption
   int sheet_frames = 6;  // contact sheet: frames per clip, evenly spaced
 };

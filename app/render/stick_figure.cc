@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <optional>
 
+#include "skeleton/canonical.h"
 #include "skeleton/kinematics.h"
+#include "skeleton/rig_profile.h"
 
 namespace anyrig::render {
 namespace {
@@ -28,9 +31,20 @@ std::vector<std::string> NameWords(const std::string& name) {
   return words;
 }
 
-Eigen::Vector3d ToYUp(const Eigen::Vector3d& p, UpAxis up) {
-  // Z up (x, y, z) -> Y up (x, z, -y): a rotation, so handedness is kept.
-  return up == UpAxis::kY ? p : Eigen::Vector3d(p.x(), p.z(), -p.y());
+// The rotation that takes the clip's up axis to +Y (a rotation, so handedness is kept), and
+// the forward direction canonical.h found, if any.
+Eigen::Quaterniond UpToY(const Skeleton& skeleton, const Motion& clip, UpAxis up,
+                         std::optional<Eigen::Vector3d>* forward) {
+  if (up == UpAxis::kY) return Eigen::Quaterniond::Identity();
+  if (up == UpAxis::kZ) {
+    return Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY());
+  }
+  auto rig = MakeCanonicalRig(skeleton, clip, DefaultRigProfile());
+  if (!rig.ok()) return Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond rotation =
+      Eigen::Quaterniond::FromTwoVectors(rig->up, Eigen::Vector3d::UnitY());
+  *forward = rotation * rig->forward;
+  return rotation;
 }
 
 }  // namespace
@@ -76,6 +90,8 @@ Result<StickFigure> BuildStickFigure(const Skeleton& skeleton, const Motion& mot
                              motion.translations.begin() + static_cast<size_t>(end) * J);
   }
   const WorldMotion world = ForwardKinematics(skeleton, clip);
+  std::optional<Eigen::Vector3d> canonical_forward;
+  const Eigen::Quaterniond to_y_up = UpToY(skeleton, clip, up, &canonical_forward);
   const int E = static_cast<int>(skeleton.end_sites.size());
   StickFigure figure;
   figure.fps = clip.fps > 0 ? clip.fps : 30.0;
@@ -85,9 +101,9 @@ Result<StickFigure> BuildStickFigure(const Skeleton& skeleton, const Motion& mot
   figure.points.resize(static_cast<size_t>(T) * P);
   for (int t = 0; t < T; ++t) {
     for (int j = 0; j < J; ++j)
-      figure.points[static_cast<size_t>(t) * P + j] = ToYUp(world.position(t, j), up);
+      figure.points[static_cast<size_t>(t) * P + j] = to_y_up * world.position(t, j);
     for (int e = 0; e < E; ++e)
-      figure.points[static_cast<size_t>(t) * P + J + e] = ToYUp(world.end_site(t, e), up);
+      figure.points[static_cast<size_t>(t) * P + J + e] = to_y_up * world.end_site(t, e);
   }
 
   // Motion root: the first joint whose translation moves. Its static ancestors (Bandai's
@@ -203,7 +219,9 @@ Result<StickFigure> BuildStickFigure(const Skeleton& skeleton, const Motion& mot
     if (joint_side[j] == Side::kRight) right_sum += figure.point(0, j), ++right_count;
   }
   Eigen::Vector2d facing(0.0, 0.0);
-  if (left_count > 0 && right_count > 0) {
+  if (canonical_forward && std::hypot(canonical_forward->x(), canonical_forward->z()) > 0.5) {
+    facing = Eigen::Vector2d(canonical_forward->x(), canonical_forward->z()) * figure.size;
+  } else if (left_count > 0 && right_count > 0) {
     const Eigen::Vector3d lateral = left_sum / left_count - right_sum / right_count;
     const Eigen::Vector3d forward = lateral.cross(Eigen::Vector3d::UnitY());
     facing = Eigen::Vector2d(forward.x(), forward.z());

@@ -19,7 +19,8 @@ enum class Side { kCenter, kLeft, kRight };
 // camelCase ("LeftUpLeg", "FrontLeg_L", "l_hip", "Arm.R"); kCenter when neither.
 Side SideFromName(const std::string& name);
 
-enum class UpAxis { kY, kZ };
+// kAuto: the up axis skeleton/canonical.h finds (legs pointing down, else +Y).
+enum class UpAxis { kAuto, kY, kZ };
 
 struct StickFigure {
   double fps = 30.0;

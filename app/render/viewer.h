@@ -19,7 +19,7 @@ struct ViewerOptions {
   double max_fps = 30.0;  // positions are sampled at min(clip fps, max_fps)
   int first_frame = 0;    // source frames [first_frame, end_frame) of every clip
   int end_frame = -1;
-  UpAxis up = UpAxis::kY;
+  UpAxis up = UpAxis::kAuto;
   std::string title;     // empty: the first clip's caption
   std::string three_js;  // the three.js bundle to inline; empty: DefaultThreeBundlePath()
 };

@@ -67,6 +67,7 @@ TEST(RendererTest, ParsesOptions) {
   EXPECT_EQ(*ParseView("side"), View::kSide);
   EXPECT_FALSE(ParseView("diagonal").ok());
   EXPECT_EQ(*ParseUpAxis("z"), UpAxis::kZ);
+  EXPECT_EQ(*ParseUpAxis("auto"), UpAxis::kAuto);
   EXPECT_FALSE(ParseUpAxis("w").ok());
 }
 

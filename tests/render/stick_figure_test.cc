@@ -66,6 +66,28 @@ TEST(StickFigureTest, FrameRangeAndZUp) {
   EXPECT_FALSE(BuildStickFigure(s, Walk(s, 10), UpAxis::kY, 10, -1).ok());
 }
 
+TEST(StickFigureTest, AutoUpFindsAZUpRig) {
+  // Z up: legs of two bones along -Z under the hips, the walk along +Y.
+  Skeleton s;
+  s.names = {"Hips", "LeftUpLeg", "LeftFoot", "RightUpLeg", "RightFoot", "Head"};
+  s.parents = {-1, 0, 1, 0, 3, 0};
+  s.offsets = {{0, 0, 1}, {0.2, 0, 0}, {0, 0, -1}, {-0.2, 0, 0}, {0, 0, -1}, {0, 0, 0.8}};
+  s.channels.assign(6, {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation});
+  s.channels[0].insert(s.channels[0].begin(),
+                       {Channel::kXposition, Channel::kYposition, Channel::kZposition});
+  ASSERT_TRUE(s.Validate().ok());
+  Motion m = Motion::RestPose(s, 10, 30.0);
+  for (int t = 0; t < 10; ++t) m.translation(t, 0) = Eigen::Vector3d(0.0, 0.1 * t, 1.0);
+  auto figure = BuildStickFigure(s, m, UpAxis::kAuto);
+  ASSERT_TRUE(figure.ok()) << figure.status().message();
+  EXPECT_NEAR(figure->ground, 0.0, 1e-6);
+  EXPECT_NEAR(figure->point(0, 0).y(), 1.0, 1e-6);  // the hips stand 1 above the floor
+  EXPECT_NEAR(figure->point(0, 5).y(), 1.8, 1e-6);  // the head above them
+  auto as_y_up = BuildStickFigure(s, m, UpAxis::kY);  // read as Y up it lies on its side
+  ASSERT_TRUE(as_y_up.ok());
+  EXPECT_NEAR(as_y_up->point(0, 5).y(), as_y_up->point(0, 0).y(), 1e-6);
+}
+
 TEST(StickFigureTest, RigWithoutMotionIsItsRestPose) {
   const Skeleton s = TinyRig();
   Motion none;
@@ -80,7 +102,7 @@ TEST(StickFigureTest, ExampleRigsStandOnTheFloor) {
        {"fox_walk", "spider_walk", "snake_walk", "human_bandai_walk", "trex_walk"}) {
     auto file = ReadBvhFile(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/" + name + ".bvh");
     ASSERT_TRUE(file.ok()) << file.status().message();
-    auto figure = BuildStickFigure(file->skeleton, file->motion, UpAxis::kY);
+    auto figure = BuildStickFigure(file->skeleton, file->motion, UpAxis::kAuto);
     ASSERT_TRUE(figure.ok()) << name;
     EXPECT_GT(figure->bones.size(), 5u) << name;
     // Every frame has a point within 10% of the figure size of the floor, none far below it.
