@@ -31,6 +31,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "skeleton/features.h"
 #include "skeleton/rotation.h"
 
 namespace anyrig {
@@ -642,6 +643,14 @@ void AppendNumber(std::string* out, double v, int precision) {
   out->append(buf, ptr);
 }
 
+// A local translation further than this from the OFFSET counts as animated: 1e-6 of the
+// longest OFFSET, far above print rounding and far below any visible motion.
+double TranslationTolerance(const Skeleton& sk) {
+  double scale = 1e-12;
+  for (const Eigen::Vector3d& o : sk.offsets) scale = std::max(scale, o.norm());
+  return 1e-6 * scale;
+}
+
 std::vector<JointLayout> PlanLayout(const Skeleton& sk, const Motion& motion,
                                     const BvhWriteOptions& options) {
   const int num_joints = sk.num_joints();
@@ -660,9 +669,7 @@ std::vector<JointLayout> PlanLayout(const Skeleton& sk, const Motion& motion,
       break;
     }
   }
-  double scale = 1e-12;
-  for (const Eigen::Vector3d& o : sk.offsets) scale = std::max(scale, o.norm());
-  const double tolerance = 1e-6 * scale;
+  const double tolerance = TranslationTolerance(sk);
 
   std::vector<JointLayout> layout(num_joints);
   std::unordered_set<std::string> used;
@@ -769,6 +776,29 @@ std::string WriteBvhString(const Skeleton& skeleton, const Motion& motion,
   const std::vector<JointLayout> layout = PlanLayout(skeleton, motion, options);
   const int num_joints = skeleton.num_joints();
 
+  // A translation the layout cannot store (no position channels on that joint) is folded into
+  // the parent's rotation so the bone keeps its direction (DESIGN.md section 3).
+  const Motion* source = &motion;
+  Motion folded;
+  {
+    const double tolerance = TranslationTolerance(skeleton);
+    std::vector<bool> has_channel(num_joints, false);
+    bool needs_fold = false;
+    for (int j = 0; j < num_joints; ++j) {
+      for (Channel c : layout[j].channels) has_channel[j] = has_channel[j] || IsPositionChannel(c);
+      for (int t = 0; j > 0 && !has_channel[j] && !needs_fold && t < motion.num_frames; ++t) {
+        needs_fold =
+            (motion.translation(t, j) - skeleton.offsets[j]).cwiseAbs().maxCoeff() > tolerance;
+      }
+    }
+    if (needs_fold) {
+      folded = motion;
+      const Status s = FoldTranslationsIntoParents(skeleton, has_channel, &folded);
+      if (!s.ok()) throw std::invalid_argument("WriteBvhString: " + s.message());
+      source = &folded;
+    }
+  }
+
   std::string out;
   out.reserve(4096 + static_cast<size_t>(motion.num_frames) * num_joints * 6 * (precision + 3));
   out += "HIERARCHY\n";
@@ -837,12 +867,12 @@ std::string WriteBvhString(const Skeleton& skeleton, const Motion& motion,
     for (int j = 0; j < num_joints; ++j) {
       const JointLayout& jl = layout[j];
       Eigen::Vector3d angles = Eigen::Vector3d::Zero();
-      if (jl.num_rotation > 0) angles = QuaternionToEuler(motion.rotation(t, j), jl.order);
+      if (jl.num_rotation > 0) angles = QuaternionToEuler(source->rotation(t, j), jl.order);
       int rotation_index = 0;
       for (Channel c : jl.channels) {
         if (!first) out += ' ';
         first = false;
-        const double v = IsPositionChannel(c) ? motion.translation(t, j)[static_cast<int>(c) % 3]
+        const double v = IsPositionChannel(c) ? source->translation(t, j)[static_cast<int>(c) % 3]
                                               : angles[rotation_index++];
         AppendNumber(&out, v, precision);
       }

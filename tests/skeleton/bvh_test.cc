@@ -632,6 +632,23 @@ TEST(BvhWriteTest, EulerOrderOverrideKeepsWorldPositions) {
   }
 }
 
+TEST(BvhWriteTest, TranslationWithoutPositionChannelsIsFoldedIntoParent) {
+  // Head has no position channels, but the motion moves it from +Y to +Z of Spine (a
+  // retargeted or generated motion): the written file turns Spine so the bone points there.
+  BvhFile a = MustRead(kChain);
+  a.motion.translation(1, 2) = Eigen::Vector3d(0, 0, 5);
+  const BvhFile b = MustRead(WriteBvhString(a.skeleton, a.motion));
+  EXPECT_EQ(b.skeleton.channels, a.skeleton.channels);
+  const WorldMotion wa = ForwardKinematics(a.skeleton, a.motion);
+  const WorldMotion wb = ForwardKinematics(b.skeleton, b.motion);
+  for (int t = 0; t < 2; ++t) {
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_LT((wa.position(t, j) - wb.position(t, j)).norm(), 1e-5) << t << " " << j;
+    }
+  }
+  EXPECT_TRUE(wb.position(1, 2).isApprox(Eigen::Vector3d(-9, 2, 8), 1e-6));
+}
+
 TEST(BvhWriteTest, PartialRotationChannelsRoundTrip) {
   const BvhFile a = MustRead(OneJoint("2 Yrotation Xposition", "33 4"));
   const BvhFile b = MustRead(WriteBvhString(a.skeleton, a.motion));
