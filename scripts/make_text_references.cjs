@@ -58,7 +58,7 @@ function longSentence(words) {
 const ODD = [
   '', ' ', '   ', '!!!', '...', '?!?!', '-', '"quoted"', '(parentheses)', '@#$%^&*',
   '1234567890', '3.14159 and 42', '2026-12-13 12:00', '½ ² ™ №',
-  'café crème brûlée', 'naïve façade', 'e\u0301', 'Ångström', 'Ｆｕｌｌｗｉｄｔｈ text', 'ﬁne ligature',
+  'café crème brûlée', 'naïve façade', 'e\u0301', '\u00f4\u0301 and o\u0302\u0301', 'Ångström', 'Ｆｕｌｌｗｉｄｔｈ text', 'ﬁne ligature',
   '😀', '🐕 runs after 🐈', '👍🏽 ok', '日本語のテキスト', 'Привет мир', 'مرحبا', '\u00a0non-breaking space',
   'tab\tseparated', '  leading and trailing  ', 'ALL CAPS SHOUTING', 'MiXeD cAsE', ':)', ': colon first',
   '::', 'a:b c:d', ':00 o\'clock', '”5 duplicate piece', '<s> </s> extra_token_id_1', '\ufffd replacement',

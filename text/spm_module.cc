@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <map>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -19,9 +20,16 @@
 namespace sentencepiece::normalizer {
 class Builder {
  public:
+  using CharsMap = std::map<std::vector<uint32_t>, std::vector<uint32_t>>;
   static util::Status GetPrecompiledCharsMap(std::string_view name, std::string* output);
+  static util::Status DecompileCharsMap(std::string_view blob, CharsMap* chars_map);
+  static util::Status CompileCharsMap(const CharsMap& chars_map, std::string* output);
 };
 }  // namespace sentencepiece::normalizer
+
+namespace sentencepiece::logging {
+void SetMinLogLevel(int level);  // exported by libsentencepiece; 3 = FATAL only
+}  // namespace sentencepiece::logging
 
 struct AnyrigSpmProcessor {
   sentencepiece::SentencePieceProcessor processor;
@@ -70,6 +78,32 @@ class ProtoWriter {
   std::string bytes_;
 };
 
+// SentencePiece's "nfkc" map rewrites the NFKD form of each character to its NFKC form
+// ("o\u0302\u0301" -> U+1ED1) but not a precomposed character followed by a mark
+// ("\u00f4\u0301"), which NFKC composes too. For every rule whose source starts with a
+// sequence that itself maps to one character, add the rule with that character in front.
+sentencepiece::util::Status ComposeAfterPrecomposed(std::string* charsmap) {
+  using sentencepiece::normalizer::Builder;
+  Builder::CharsMap map;
+  auto status = Builder::DecompileCharsMap(*charsmap, &map);
+  if (!status.ok()) return status;
+  for (int round = 0; round < 3; ++round) {  // ô + ́ then ố + ̣ ... (marks stack)
+    Builder::CharsMap added;
+    for (const auto& [source, target] : map) {
+      for (size_t k = 2; k < source.size(); ++k) {
+        auto prefix = map.find(std::vector<uint32_t>(source.begin(), source.begin() + k));
+        if (prefix == map.end() || prefix->second.size() != 1) continue;
+        std::vector<uint32_t> key = prefix->second;
+        key.insert(key.end(), source.begin() + k, source.end());
+        if (!map.count(key)) added.emplace(std::move(key), target);
+      }
+    }
+    if (added.empty()) break;
+    map.insert(added.begin(), added.end());
+  }
+  return Builder::CompileCharsMap(map, charsmap);
+}
+
 int BuildUnigramModel(int count, const char* const* pieces, const float* scores, const int* types,
                       const char* normalization_rule, char** model, size_t* model_size, char* error,
                       size_t error_size) {
@@ -95,6 +129,10 @@ int BuildUnigramModel(int count, const char* const* pieces, const float* scores,
     const auto status = sentencepiece::normalizer::Builder::GetPrecompiledCharsMap(rule, &charsmap);
     if (!status.ok()) {
       return Fail("normalization rule '" + rule + "': " + status.ToString(), error, error_size);
+    }
+    if (rule == "nfkc") {
+      const auto extended = ComposeAfterPrecomposed(&charsmap);
+      if (!extended.ok()) return Fail("nfkc: " + extended.ToString(), error, error_size);
     }
     ProtoWriter normalizer;  // NormalizerSpec
     normalizer.BytesField(1, rule);
@@ -152,5 +190,9 @@ const AnyrigSpmApi kApi = {
 }  // namespace
 
 extern "C" __attribute__((visibility("default"))) const AnyrigSpmApi* anyrig_spm_api(void) {
+  // Under RTLD_DEEPBIND, SentencePiece binds std::cerr to libstdc++'s own object, not the
+  // program's copy-relocated one that was initialised, so any log line would crash. Its log
+  // lines are informational (errors come back as Status), hence: none.
+  sentencepiece::logging::SetMinLogLevel(3);
   return &kApi;
 }

@@ -15,7 +15,8 @@
 
 namespace anyrig::text {
 
-inline constexpr int kUseLiteFormatVersion = 1;
+// 2: the SentencePiece normaliser also composes a precomposed letter with a following mark.
+inline constexpr int kUseLiteFormatVersion = 2;
 inline constexpr int kEmbeddingDim = 512;
 // The graph keeps only the first 128 tokens of a sentence (ClipToMaxLength).
 inline constexpr int kMaxTokens = 128;
