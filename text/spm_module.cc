@@ -101,6 +101,28 @@ sentencepiece::util::Status ComposeAfterPrecomposed(std::string* charsmap) {
     if (added.empty()) break;
     map.insert(added.begin(), added.end());
   }
+  // Likewise a compatibility expansion followed by a mark: NFKC composes the mark with the
+  // expansion's last letter ("\u2116\u0301" -> "N\u00f3", "\ufb01\u0308" -> "f\u00ef").
+  std::map<uint32_t, std::vector<const Builder::CharsMap::value_type*>> compositions;
+  for (const auto& rule : map) {
+    if (rule.first.size() >= 2 && rule.second.size() == 1) {
+      compositions[rule.first[0]].push_back(&rule);
+    }
+  }
+  Builder::CharsMap expanded;
+  for (const auto& [source, target] : map) {
+    if (source.size() != 1 || target.size() < 2) continue;
+    auto it = compositions.find(target.back());
+    if (it == compositions.end()) continue;
+    for (const auto* composition : it->second) {
+      std::vector<uint32_t> key = source;
+      key.insert(key.end(), composition->first.begin() + 1, composition->first.end());
+      std::vector<uint32_t> value(target.begin(), target.end() - 1);
+      value.push_back(composition->second[0]);
+      if (!map.count(key)) expanded.emplace(std::move(key), std::move(value));
+    }
+  }
+  map.insert(expanded.begin(), expanded.end());
   return Builder::CompileCharsMap(map, charsmap);
 }
 

@@ -15,8 +15,9 @@
 
 namespace anyrig::text {
 
-// 2: the SentencePiece normaliser also composes a precomposed letter with a following mark.
-inline constexpr int kUseLiteFormatVersion = 2;
+// 2: the SentencePiece normaliser also composes a precomposed letter with a following mark;
+// 3: and a compatibility expansion (U+2116 -> "No") with a following mark.
+inline constexpr int kUseLiteFormatVersion = 3;
 inline constexpr int kEmbeddingDim = 512;
 // The graph keeps only the first 128 tokens of a sentence (ClipToMaxLength).
 inline constexpr int kMaxTokens = 128;

@@ -38,12 +38,14 @@ std::vector<VocabEntry> TinyVocab() {
            -2.5f},  // 9
           {"\xe2\x96\x81"
            ":",
-           std::nullopt},            // 10: null score, like vocab.json's
-          {":", std::nullopt},       // 11
-          {"b", -4.0f},              // 12: duplicate of 8; the last copy wins
-          {"a", -5.0f},              // 13
-          {"\xc3\xa9", -1.0f},       // 14: precomposed e-acute
-          {"\xe1\xbb\x91", -1.0f}};  // 15: U+1ED1, o with circumflex and acute
+           std::nullopt},           // 10: null score, like vocab.json's
+          {":", std::nullopt},      // 11
+          {"b", -4.0f},             // 12: duplicate of 8; the last copy wins
+          {"a", -5.0f},             // 13
+          {"\xc3\xa9", -1.0f},      // 14: precomposed e-acute
+          {"\xe1\xbb\x91", -1.0f},  // 15: U+1ED1, o with circumflex and acute
+          {"f", -1.0f},             // 16
+          {"\xc3\xad", -1.0f}};     // 17: i-acute
 }
 
 const SpmModule& Module() {
@@ -83,6 +85,8 @@ TEST(SentencePieceTokenizerTest, FollowsTheJavaScriptRules) {
   // ...and a precomposed letter followed by a mark, as NFKC does (o-circumflex + acute).
   EXPECT_EQ(Ids(tokenizer, "a \xc3\xb4\xcc\x81"), (std::vector<int>{7, 6, 15}));
   EXPECT_EQ(Ids(tokenizer, "a o\xcc\x82\xcc\x81"), (std::vector<int>{7, 6, 15}));
+  // A compatibility expansion then a mark: NFKC makes U+FB01 (fi) + acute "f" + i-acute.
+  EXPECT_EQ(Ids(tokenizer, "a \xef\xac\x81\xcc\x81"), (std::vector<int>{7, 6, 16, 17}));
   // A zero-score first piece loses to the separator alone (JavaScript's best == 0 rule)...
   EXPECT_EQ(Ids(tokenizer, ":"), (std::vector<int>{6, 11}));
   // ...but inside the text it wins.
