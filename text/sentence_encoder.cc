@@ -116,6 +116,16 @@ size_t SentenceEncoder::cache_size() const {
   return cache_.size();
 }
 
+size_t SentenceEncoder::cache_hits() const {
+  std::lock_guard<std::mutex> lock(cache_mutex_);
+  return cache_hits_;
+}
+
+size_t SentenceEncoder::cache_misses() const {
+  std::lock_guard<std::mutex> lock(cache_mutex_);
+  return cache_misses_;
+}
+
 void SetTorchThreads(int threads) { at::set_num_threads(threads); }
 
 double Cosine(const float* a, const float* b, int dim) {

@@ -56,8 +56,8 @@ class SentenceEncoder {
   Result<std::vector<float>> EmbedUncached(const std::vector<std::string>& sentences) const;
 
   size_t cache_size() const;
-  size_t cache_hits() const { return cache_hits_; }
-  size_t cache_misses() const { return cache_misses_; }
+  size_t cache_hits() const;    // sentences served from the cache (or repeated in one call)
+  size_t cache_misses() const;  // distinct sentences that went through the network
 
  private:
   SentenceEncoder(std::unique_ptr<SentencePieceTokenizer> tokenizer, std::unique_ptr<UseLite> net,
