@@ -5,6 +5,10 @@ endif()
 
 # The `anyrig` program. Each cmd_*.cc registers its own subcommand (see app/command.h).
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+# A torch-free build (-DANYRIG_WITH_TORCH=OFF) has no text encoder: leave its subcommand out.
+if(NOT TARGET anyrig_text)
+  list(FILTER APP_SOURCES EXCLUDE REGEX "cmd_text\\.cc$")
+endif()
 add_executable(anyrig ${APP_SOURCES})
 target_link_libraries(anyrig PRIVATE anyrig_skeleton)
 foreach(lib anyrig_text anyrig_render anyrig_tokenizer anyrig_generator anyrig_train)
