@@ -20,6 +20,7 @@
 #include "skeleton/bvh.h"
 #include "skeleton/canonical.h"
 #include "skeleton/describer.h"
+#include "skeleton/feature_path.h"
 #include "skeleton/features.h"
 #include "skeleton/kinematics.h"
 #include "skeleton/resample.h"
@@ -347,24 +348,14 @@ Result<Motion> ThroughFeatures(const ParsedArgs& parsed, const Skeleton& skeleto
                                const Motion& motion, const std::string& name) {
   Result<RigProfile> profile = ChooseProfile(parsed, skeleton);
   if (!profile.ok()) return profile.status();
-  Result<CanonicalRig> rig = MakeCanonicalRig(skeleton, motion, *profile);
-  if (!rig.ok()) return rig.status().WithPrefix(name + ": canonical form");
-  const double ground = EstimateGroundLevel(*rig, motion);
-  const Motion canonical = ToCanonical(*rig, motion, ground);
-  Result<DynamicFeatures> features = ComputeDynamicFeatures(rig->skeleton, canonical);
-  if (!features.ok()) return features.status().WithPrefix(name + ": features");
-  Result<Motion> decoded =
-      OutputToMotion(rig->skeleton, DynamicToOutput(*features), MotionRootStart(canonical, 0));
-  if (!decoded.ok()) return decoded.status().WithPrefix(name + ": feature inverse");
-  decoded->fps = canonical.fps;
-  Motion back = FromCanonical(*rig, *decoded, ground);
-  const WorldMotion a = ForwardKinematics(skeleton, motion), b = ForwardKinematics(skeleton, back);
-  double worst = 0.0;
-  for (size_t i = 0; i < a.positions.size() && i < b.positions.size(); ++i) {
-    worst = std::max(worst, (a.positions[i] - b.positions[i]).norm());
-  }
-  std::cerr << "via features (profile " << rig->profile_name << "): largest joint position change "
-            << FormatNumber(worst / rig->height, 3) << " of the rig height\n";
+  Result<FeatureClip> clip = EncodeClip(skeleton, motion, *profile, name);
+  if (!clip.ok()) return clip.status();
+  Result<Motion> back = DecodeClip(*clip, DynamicToOutput(clip->features));
+  if (!back.ok()) return back.status().WithPrefix(name);
+  const double worst = LargestJointDistance(skeleton, motion, *back);
+  std::cerr << "via features (profile " << clip->rig.profile_name
+            << "): largest joint position change " << FormatNumber(worst / clip->rig.height, 3)
+            << " of the rig height\n";
   return back;
 }
 

@@ -648,7 +648,25 @@ Motion ToCanonical(const CanonicalRig& rig, const Motion& source_motion, double 
   return out;
 }
 
-Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion, double ground_level) {
+Motion FoldedTrack(const CanonicalRig& rig, const Motion& source_motion) {
+  const int m = rig.motion_root;
+  Motion track;
+  track.fps = source_motion.fps;
+  track.num_frames = source_motion.num_frames;
+  track.num_joints = m;
+  track.rotations.reserve(static_cast<size_t>(track.num_frames) * m);
+  track.translations.reserve(track.rotations.capacity());
+  for (int t = 0; t < source_motion.num_frames; ++t) {
+    for (int a = 0; a < m; ++a) {
+      track.rotations.push_back(source_motion.rotation(t, a));
+      track.translations.push_back(source_motion.translation(t, a));
+    }
+  }
+  return track;
+}
+
+Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion, double ground_level,
+                     const Motion* folded_track, int folded_start) {
   const Skeleton& s = rig.source;
   const int m = rig.motion_root;
   const int n = s.num_joints();
@@ -674,11 +692,28 @@ Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion, do
     ancestor_position += ancestor_rotation * rig.folded_translations[a];
     ancestor_rotation = (ancestor_rotation * rig.folded_rotations[a]).normalized();
   }
+  const Eigen::Quaterniond rest_ancestor_rotation = ancestor_rotation;
+  const Eigen::Vector3d rest_ancestor_position = ancestor_position;
+  const bool track_fits = folded_track != nullptr && folded_track->num_joints == m && m > 0;
   std::vector<Eigen::Quaterniond> canonical_world(n - m), world(n);
   for (int t = 0; t < out.num_frames; ++t) {
-    for (int a = 0; a < m; ++a) {
-      out.rotation(t, a) = rig.folded_rotations[a];
-      out.translation(t, a) = rig.folded_translations[a];
+    const int tracked = t + folded_start;
+    if (track_fits && tracked >= 0 && tracked < folded_track->num_frames) {
+      ancestor_rotation = Eigen::Quaterniond::Identity();
+      ancestor_position = Eigen::Vector3d::Zero();
+      for (int a = 0; a < m; ++a) {
+        out.rotation(t, a) = folded_track->rotation(tracked, a);
+        out.translation(t, a) = folded_track->translation(tracked, a);
+        ancestor_position += ancestor_rotation * out.translation(t, a);
+        ancestor_rotation = (ancestor_rotation * out.rotation(t, a)).normalized();
+      }
+    } else {
+      ancestor_rotation = rest_ancestor_rotation;
+      ancestor_position = rest_ancestor_position;
+      for (int a = 0; a < m; ++a) {
+        out.rotation(t, a) = rig.folded_rotations[a];
+        out.translation(t, a) = rig.folded_translations[a];
+      }
     }
     for (int j = m; j < n; ++j) {
       const int k = j - m;

@@ -67,7 +67,7 @@ struct CanonicalRig {
 // `pinned_name` set, that joint, checked to be reachable through single-child ancestors
 // without End Sites that are static, or may move when the pinned joint has position channels
 // (Bandai's run clips translate joint_Root): FromCanonical then returns the ancestors at
-// their frame-0 transform and puts all motion into the motion root, world positions exact.
+// their frame-0 transform (or along a FoldedTrack) and puts the rest into the motion root.
 Result<int> FindMotionRoot(const Skeleton& skeleton, const Motion& motion,
                            const std::string& pinned_name = "");
 
@@ -98,7 +98,16 @@ double EstimateGroundLevel(const CanonicalRig& rig, const Motion& source_motion)
 // EstimateGroundLevel, or known; it maps to y = 0.
 Motion ToCanonical(const CanonicalRig& rig, const Motion& source_motion, double ground_level);
 // Canonical motion -> source motion (on rig.source), the exact inverse of ToCanonical.
-Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion, double ground_level);
+// The folded ancestors (source joints [0, rig.motion_root)) get their frame-0 transforms, or,
+// where `folded_track` has the frame, its per-frame transforms: a track of rig.motion_root joints
+// (FoldedTrack of the source clip), output frame t read from track frame t + folded_start. So an
+// existing clip converts back exactly even where its static-looking handle moves (4 Bandai clips
+// carry root motion on joint_Root), and a new motion gets the handle at rest.
+Motion FromCanonical(const CanonicalRig& rig, const Motion& canonical_motion, double ground_level,
+                     const Motion* folded_track = nullptr, int folded_start = 0);
+// The local transforms of the folded ancestors in `source_motion`: a motion of rig.motion_root
+// joints (no joints when nothing is folded).
+Motion FoldedTrack(const CanonicalRig& rig, const Motion& source_motion);
 
 // Where a canonical motion travels over the ground, [x, 0, z] in canonical units: the root's
 // displacement minus the summed horizontal slide of the lowest leaf point (End Site or joint

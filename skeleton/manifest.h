@@ -1,0 +1,25 @@
+// The clip manifest of a motion corpus (manifest.jsonl: one JSON object a line with "file",
+// "source", "species", "family", "skeleton", "captions" and "split"), as the shared data set
+// and any user corpus in its format provide it.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "skeleton/status.h"
+
+namespace anyrig {
+
+struct ManifestEntry {
+  std::string file;  // relative to the manifest's folder
+  std::string source, species, family, skeleton, split;
+  std::vector<std::string> captions;
+  int line = 0;  // 1-based line in the manifest
+};
+
+// Reads every entry; an error names the file, the line and what was expected. Unknown keys are
+// kept out (a manifest may carry more than anyrig needs); "file" is required.
+Result<std::vector<ManifestEntry>> ReadManifest(const std::string& path);
+Result<std::vector<ManifestEntry>> ParseManifest(const std::string& text, const std::string& name);
+
+}  // namespace anyrig

@@ -1,0 +1,67 @@
+#include "skeleton/manifest.h"
+
+#include <set>
+
+#include <gtest/gtest.h>
+
+namespace anyrig {
+namespace {
+
+TEST(ManifestTest, ParsesFieldsCaptionsEscapesAndSkipsUnknownKeys) {
+  const std::string text =
+      "{\"file\": \"a/b.bvh\", \"source\": \"s\", \"species\": \"fox\", \"family\": \"quadruped\", "
+      "\"skeleton\": \"Fox\", \"captions\": [\"a fox \\\"runs\\\"\", \"caf\\u00e9 \\ud83d\\ude00\"], "
+      "\"split\": \"train\", \"fps\": 24, \"extra\": {\"k\": [1, \"]\"]}}\n"
+      "\n"
+      "{\"file\": \"c.bvh\"}\r\n";
+  auto entries = ParseManifest(text, "m.jsonl");
+  ASSERT_TRUE(entries.ok()) << entries.status().message();
+  ASSERT_EQ(entries->size(), 2u);
+  const ManifestEntry& e = (*entries)[0];
+  EXPECT_EQ(e.file, "a/b.bvh");
+  EXPECT_EQ(e.skeleton, "Fox");
+  EXPECT_EQ(e.split, "train");
+  ASSERT_EQ(e.captions.size(), 2u);
+  EXPECT_EQ(e.captions[0], "a fox \"runs\"");
+  EXPECT_EQ(e.captions[1], "caf\xc3\xa9 \xf0\x9f\x98\x80");
+  EXPECT_EQ((*entries)[1].file, "c.bvh");
+  EXPECT_EQ((*entries)[1].line, 3);
+}
+
+TEST(ManifestTest, ErrorsNameTheLineAndTheProblem) {
+  struct Case {
+    const char* text;
+    const char* expected;
+  };
+  for (const Case& c : {Case{"{\"file\": \"a\"}\n{\"file\": \"b\"", "m.jsonl:2"},
+                        Case{"{\"source\": \"x\"}", "missing \"file\""},
+                        Case{"[1, 2]", "expected '{'"},
+                        Case{"{\"file\": 3}", "key \"file\""},
+                        Case{"{\"file\": \"a\", \"captions\": \"one\"}", "list of strings"},
+                        Case{"{\"file\": \"a\"} trailing", "after the closing"},
+                        Case{"{\"file\": \"a\\q\"}", "unknown escape"}}) {
+    auto r = ParseManifest(c.text, "m.jsonl");
+    ASSERT_FALSE(r.ok()) << c.text;
+    EXPECT_NE(r.status().message().find(c.expected), std::string::npos) << r.status().message();
+    EXPECT_NE(r.status().message().find("m.jsonl:"), std::string::npos) << r.status().message();
+  }
+  EXPECT_FALSE(ReadManifest("/nonexistent/manifest.jsonl").ok());
+}
+
+TEST(ManifestTest, ReadsTheSharedManifest) {
+  const std::string path = std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl";
+  auto entries = ReadManifest(path);
+  if (!entries.ok()) GTEST_SKIP() << entries.status().message();
+  EXPECT_EQ(entries->size(), 927u);
+  std::set<std::string> splits, skeletons;
+  for (const ManifestEntry& e : *entries) {
+    splits.insert(e.split);
+    skeletons.insert(e.skeleton);
+    EXPECT_EQ(e.captions.size(), 2u) << e.file;
+  }
+  EXPECT_EQ(splits, (std::set<std::string>{"train", "test", "zeroshot", "cross"}));
+  EXPECT_EQ(skeletons.size(), 39u);
+}
+
+}  // namespace
+}  // namespace anyrig
