@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "app/cli_args.h"
 #include "app/command.h"
 #include "skeleton/bvh.h"
 #include "skeleton/canonical.h"
@@ -35,86 +36,17 @@ constexpr int kExitOk = 0;
 constexpr int kExitInput = 1;
 constexpr int kExitUsage = 2;
 
-// ---- A small option parser: --name VALUE, --name=VALUE, flags; anything unknown is an error.
-
-struct OptionSpec {
-  std::string name;        // "--fps"
-  std::string short_name;  // "-o" or empty
-  std::string value_name;  // "N"; empty for a flag
-  std::string help;        // one line, with the live default where there is one
-};
-
-struct ParsedArgs {
-  std::vector<std::string> positional;
-  std::map<std::string, std::string> values;  // by long name; flags map to ""
-  bool help = false;
-
-  bool Has(const std::string& name) const { return values.count(name) > 0; }
-  std::string Get(const std::string& name) const {
-    auto it = values.find(name);
-    return it == values.end() ? std::string() : it->second;
+// Parses args[first..] with the shared option parser; prints the problem and returns false on
+// an unknown option or a missing value.
+bool ParseOrReport(const std::vector<std::string>& args, size_t first,
+                   const std::vector<OptionSpec>& specs, const std::string& command, ParsedArgs* out) {
+  Result<ParsedArgs> parsed = app::ParseArgs(args, first, specs);
+  if (!parsed.ok()) {
+    std::cerr << "anyrig " << command << ": " << parsed.status().message() << "\n";
+    return false;
   }
-};
-
-// Returns false (after printing the problem) on an unknown option or a missing value.
-bool ParseArgs(const std::vector<std::string>& args, size_t first,
-               const std::vector<OptionSpec>& specs, const std::string& command, ParsedArgs* out) {
-  for (size_t i = first; i < args.size(); ++i) {
-    const std::string& arg = args[i];
-    if (arg == "--help" || arg == "-h") {
-      out->help = true;
-      continue;
-    }
-    if (arg.size() < 2 || arg[0] != '-' || arg == "-") {
-      out->positional.push_back(arg);
-      continue;
-    }
-    if (arg == "--") {
-      for (++i; i < args.size(); ++i) out->positional.push_back(args[i]);
-      break;
-    }
-    std::string name = arg, value;
-    bool has_inline_value = false;
-    const size_t eq = arg.find('=');
-    if (arg.rfind("--", 0) == 0 && eq != std::string::npos) {
-      name = arg.substr(0, eq);
-      value = arg.substr(eq + 1);
-      has_inline_value = true;
-    }
-    const OptionSpec* spec = nullptr;
-    for (const OptionSpec& s : specs) {
-      if (s.name == name || (!s.short_name.empty() && s.short_name == name)) spec = &s;
-    }
-    if (spec == nullptr) {
-      std::cerr << "anyrig " << command << ": unknown option '" << arg << "' (see --help)\n";
-      return false;
-    }
-    if (spec->value_name.empty()) {
-      if (has_inline_value) {
-        std::cerr << "anyrig " << command << ": option " << spec->name << " takes no value\n";
-        return false;
-      }
-    } else if (!has_inline_value) {
-      if (i + 1 >= args.size()) {
-        std::cerr << "anyrig " << command << ": option " << spec->name << " needs a value "
-                  << spec->value_name << "\n";
-        return false;
-      }
-      value = args[++i];
-    }
-    out->values[spec->name] = value;
-  }
+  *out = std::move(parsed).value();
   return true;
-}
-
-void PrintOptions(std::ostream& out, const std::vector<OptionSpec>& specs) {
-  for (const OptionSpec& s : specs) {
-    std::string left = "  " + (s.short_name.empty() ? "" : s.short_name + ", ") + s.name +
-                       (s.value_name.empty() ? "" : " " + s.value_name);
-    if (left.size() < 26) left.resize(26, ' ');
-    out << left << " " << s.help << "\n";
-  }
-  out << std::string("  -h, --help").append(26 - 12, ' ') << " show this help\n";
 }
 
 // ---- Shared helpers
@@ -223,7 +155,7 @@ void InfoHelp(std::ostream& out) {
 
 int RunInfo(const std::vector<std::string>& args) {
   ParsedArgs parsed;
-  if (!ParseArgs(args, 2, InfoOptions(), "bvh info", &parsed)) return kExitUsage;
+  if (!ParseOrReport(args, 2, InfoOptions(), "bvh info", &parsed)) return kExitUsage;
   if (parsed.help) {
     InfoHelp(std::cout);
     return kExitOk;
@@ -370,7 +302,7 @@ void ConvertHelp(std::ostream& out) {
 
 int RunConvert(const std::vector<std::string>& args) {
   ParsedArgs parsed;
-  if (!ParseArgs(args, 2, ConvertOptions(), "bvh convert", &parsed)) return kExitUsage;
+  if (!ParseOrReport(args, 2, ConvertOptions(), "bvh convert", &parsed)) return kExitUsage;
   if (parsed.help) {
     ConvertHelp(std::cout);
     return kExitOk;
@@ -483,7 +415,7 @@ void DescribeHelp(std::ostream& out) {
 
 int RunDescribe(const std::vector<std::string>& args) {
   ParsedArgs parsed;
-  if (!ParseArgs(args, 2, DescribeOptions(), "bvh describe", &parsed)) return kExitUsage;
+  if (!ParseOrReport(args, 2, DescribeOptions(), "bvh describe", &parsed)) return kExitUsage;
   if (parsed.help) {
     DescribeHelp(std::cout);
     return kExitOk;

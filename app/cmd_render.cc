@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "app/command.h"
-#include "app/render/cli_args.h"
+#include "app/cli_args.h"
 #include "app/render/manifest_caption.h"
 #include "app/render/renderer.h"
 #include "skeleton/bvh.h"
@@ -16,7 +16,7 @@
 namespace anyrig::app {
 namespace {
 
-using render::OptionSpec;
+using app::OptionSpec;
 
 const std::vector<OptionSpec>& RenderSpecs() {
   static const std::vector<OptionSpec> specs = {
@@ -43,11 +43,11 @@ void PrintRenderHelp(std::ostream& out) {
          "camera that follows it; several files become side-by-side panels (video) or rows\n"
          "(contact sheet). Video is encoded by ffmpeg ($ANYRIG_FFMPEG to choose another).\n\n"
          "options:\n";
-  render::PrintOptions(out, RenderSpecs());
+  app::PrintOptions(out, RenderSpecs());
 }
 
 int RunRender(const std::vector<std::string>& args) {
-  auto parsed = render::ParseArgs(args, 1, RenderSpecs());
+  auto parsed = app::ParseArgs(args, 1, RenderSpecs());
   if (!parsed.ok()) {
     std::cerr << "anyrig render: " << parsed.status().message() << "\n";
     return 2;

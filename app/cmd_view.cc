@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "app/command.h"
-#include "app/render/cli_args.h"
+#include "app/cli_args.h"
 #include "app/render/manifest_caption.h"
 #include "app/render/viewer.h"
 #include "skeleton/bvh.h"
@@ -15,7 +15,7 @@
 namespace anyrig::app {
 namespace {
 
-using render::OptionSpec;
+using app::OptionSpec;
 
 const std::vector<OptionSpec>& ViewSpecs() {
   static const std::vector<OptionSpec> specs = {
@@ -38,11 +38,11 @@ void PrintViewHelp(std::ostream& out) {
          "Writes one HTML page that plays the files side by side in a browser: drag to orbit,\n"
          "wheel to zoom, play/pause (space), timeline, speed. Everything is inside the page.\n\n"
          "options:\n";
-  render::PrintOptions(out, ViewSpecs());
+  app::PrintOptions(out, ViewSpecs());
 }
 
 int RunView(const std::vector<std::string>& args) {
-  auto parsed = render::ParseArgs(args, 1, ViewSpecs());
+  auto parsed = app::ParseArgs(args, 1, ViewSpecs());
   if (!parsed.ok()) {
     std::cerr << "anyrig view: " << parsed.status().message() << "\n";
     return 2;

@@ -9,7 +9,7 @@ foreach(lib skeleton text render tokenizer generator train app)
   if(tests AND (TARGET anyrig_${lib} OR lib STREQUAL "app"))
     add_executable(${lib}_tests ${tests})
     if(lib STREQUAL "app")
-      target_link_libraries(${lib}_tests PRIVATE anyrig_skeleton GTest::gtest_main)
+      target_link_libraries(${lib}_tests PRIVATE anyrig_cli anyrig_skeleton GTest::gtest_main)
       target_compile_definitions(${lib}_tests PRIVATE
         ANYRIG_BINARY="$<TARGET_FILE:anyrig>")
       add_dependencies(${lib}_tests anyrig)

@@ -1,4 +1,4 @@
-// Command-line options of `anyrig render` and `anyrig view`: --name VALUE, --name=VALUE,
+// Command-line options of every `anyrig` subcommand: --name VALUE, --name=VALUE,
 // short aliases, flags, repeatable options; anything unknown is an error that names it.
 #pragma once
 
@@ -9,7 +9,7 @@
 
 #include "skeleton/status.h"
 
-namespace anyrig::render {
+namespace anyrig::app {
 
 struct OptionSpec {
   std::string name;        // "--fps"
@@ -35,4 +35,4 @@ Result<ParsedArgs> ParseArgs(const std::vector<std::string>& args, size_t first,
 
 void PrintOptions(std::ostream& out, const std::vector<OptionSpec>& specs);
 
-}  // namespace anyrig::render
+}  // namespace anyrig::app

@@ -1,10 +1,10 @@
-#include "app/render/cli_args.h"
+#include "app/cli_args.h"
 
 #include <gtest/gtest.h>
 
 #include <sstream>
 
-namespace anyrig::render {
+namespace anyrig::app {
 namespace {
 
 const std::vector<OptionSpec> kSpecs = {
@@ -44,4 +44,4 @@ TEST(CliArgsTest, ErrorsNameTheOption) {
 }
 
 }  // namespace
-}  // namespace anyrig::render
+}  // namespace anyrig::app

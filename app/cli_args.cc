@@ -1,6 +1,6 @@
-#include "app/render/cli_args.h"
+#include "app/cli_args.h"
 
-namespace anyrig::render {
+namespace anyrig::app {
 
 std::string ParsedArgs::Get(const std::string& name, const std::string& fallback) const {
   auto it = values.find(name);
@@ -68,4 +68,4 @@ void PrintOptions(std::ostream& out, const std::vector<OptionSpec>& specs) {
   line("  -h, --help", "show this help");
 }
 
-}  // namespace anyrig::render
+}  // namespace anyrig::app
