@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "skeleton/kinematics.h"
+#include "skeleton/manifest.h"
 #include "skeleton/rotation.h"
 
 namespace anyrig {
@@ -823,24 +824,15 @@ TEST(BvhThreeJsTest, PortableFilesReadAlikeInThreeJs) {
 
 TEST(BvhCorpusTest, EveryManifestClipLoadsAndRoundTrips) {
   const std::string data = std::string(ANYRIG_SHARED_DIR) + "/data";
-  std::ifstream manifest(data + "/manifest.jsonl");
-  if (!manifest) GTEST_SKIP() << "no " << data << "/manifest.jsonl";
+  auto manifest = ReadManifest(data + "/manifest.jsonl");
+  if (!manifest.ok()) GTEST_SKIP() << manifest.status().message();
   const auto start = std::chrono::steady_clock::now();
   std::map<std::string, int> files, warnings;
   std::map<std::string, double> worst;
-  std::string line;
   int total = 0;
-  auto field = [](const std::string& json, const std::string& key) {
-    const std::string tag = "\"" + key + "\": \"";
-    const size_t a = json.find(tag);
-    if (a == std::string::npos) return std::string();
-    const size_t b = json.find('"', a + tag.size());
-    return json.substr(a + tag.size(), b - a - tag.size());
-  };
-  while (std::getline(manifest, line)) {
-    if (line.empty()) continue;
-    const std::string file = field(line, "file"), source = field(line, "source");
-    ASSERT_FALSE(file.empty()) << line;
+  for (const ManifestEntry& entry : *manifest) {
+    const std::string& file = entry.file;
+    const std::string& source = entry.source;
     ++total;
     Result<BvhFile> a = ReadBvhFile(data + "/" + file);
     ASSERT_TRUE(a.ok()) << a.status().message();

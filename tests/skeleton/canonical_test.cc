@@ -9,6 +9,7 @@
 
 #include "skeleton/bvh.h"
 #include "skeleton/kinematics.h"
+#include "skeleton/manifest.h"
 #include "skeleton/rotation.h"
 
 namespace anyrig {
@@ -371,17 +372,9 @@ struct ManifestClip {
 
 std::vector<ManifestClip> Manifest() {
   std::vector<ManifestClip> clips;
-  std::ifstream in(std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl");
-  auto field = [](const std::string& line, const std::string& key) {
-    const std::string tag = "\"" + key + "\": \"";
-    const size_t at = line.find(tag);
-    if (at == std::string::npos) return std::string();
-    const size_t start = at + tag.size();
-    return line.substr(start, line.find('"', start) - start);
-  };
-  for (std::string line; std::getline(in, line);) {
-    clips.push_back({field(line, "file"), field(line, "skeleton")});
-  }
+  auto manifest = ReadManifest(std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl");
+  if (!manifest.ok()) return clips;
+  for (const ManifestEntry& e : *manifest) clips.push_back({e.file, e.skeleton});
   return clips;
 }
 

@@ -19,6 +19,7 @@
 #include "skeleton/bvh.h"
 #include "skeleton/canonical.h"
 #include "skeleton/kinematics.h"
+#include "skeleton/manifest.h"
 #include "skeleton/rig_profile.h"
 
 namespace anyrig {
@@ -564,26 +565,21 @@ struct DescribedRig {
   }
 };
 
-std::string JsonField(const std::string& line, const std::string& key) {
-  const std::string pattern = "\"" + key + "\": \"";
-  size_t p = line.find(pattern);
-  if (p == std::string::npos) return "";
-  p += pattern.size();
-  return line.substr(p, line.find('"', p) - p);
+std::vector<ManifestEntry> SharedManifest() {
+  auto manifest = ReadManifest(std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl");
+  return manifest.ok() ? *manifest : std::vector<ManifestEntry>();
 }
 
 const std::vector<DescribedRig>& RealRigs() {
   static const std::vector<DescribedRig> rigs = [] {
     std::vector<DescribedRig> out;
     const std::string data = std::string(ANYRIG_SHARED_DIR) + "/data/";
-    std::ifstream manifest(data + "manifest.jsonl");
-    std::string line;
     std::set<std::string> seen;
     const auto profiles = LoadRigProfiles(std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs");
     EXPECT_TRUE(profiles.ok()) << profiles.status().message();
-    while (std::getline(manifest, line)) {
-      std::string name = JsonField(line, "skeleton");
-      const std::string file = JsonField(line, "file");
+    for (const ManifestEntry& entry : SharedManifest()) {
+      std::string name = entry.skeleton;
+      const std::string& file = entry.file;
       // The CMU trials 131_* use other joint names than 02_01 and 05_06.
       if (name == "cmu" && file.find("131_") != std::string::npos) name = "cmu-131";
       if (name.empty() || !seen.insert(name).second) continue;
@@ -798,11 +794,9 @@ TEST(DescriberRealDataTest, TailsAreTailsAndHeadsAreHeads) {
 TEST(DescriberRealDataTest, TextsNameFunctionsNotSpecies) {
   REQUIRE_REAL_DATA();
   std::set<std::string> species;
-  std::ifstream manifest(std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl");
-  std::string line;
-  while (std::getline(manifest, line)) {
-    for (const char* key : {"species", "family"}) {
-      std::stringstream words(JsonField(line, key));
+  for (const ManifestEntry& entry : SharedManifest()) {
+    for (const std::string* field : {&entry.species, &entry.family}) {
+      std::stringstream words(*field);
       std::string w;
       while (words >> w) species.insert(w);
     }
