@@ -14,22 +14,13 @@
 
 #include "skeleton/bvh.h"
 #include "skeleton/kinematics.h"
+#include "tests/app/run_anyrig.h"
 
 namespace anyrig {
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testing_support::RunResult;
+using testing_support::Slurp;
 
 class CmdBvhTest : public ::testing::Test {
  protected:
@@ -45,18 +36,9 @@ class CmdBvhTest : public ::testing::Test {
 
   // Runs `anyrig ARGS` (arguments single-quoted for the shell).
   RunResult Run(const std::vector<std::string>& args) {
-    std::string cmd = std::string("'") + ANYRIG_BINARY + "'";
-    for (const std::string& a : args) cmd += " '" + a + "'";
-    const std::string out = dir_ + "/.stdout", err = dir_ + "/.stderr";
-    cmd += " >'" + out + "' 2>'" + err + "'";
-    const int status = std::system(cmd.c_str());
-    RunResult r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = Slurp(out);
-    r.err = Slurp(err);
-    std::remove(out.c_str());
-    std::remove(err.c_str());
-    return r;
+    std::string quoted;
+    for (const std::string& a : args) quoted += " '" + a + "'";
+    return testing_support::RunAnyrig(quoted, dir_);
   }
 
   std::string Write(const std::string& name, const std::string& text) {

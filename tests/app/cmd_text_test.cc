@@ -8,19 +8,13 @@
 #include <fstream>
 #include <string>
 
+#include "tests/app/run_anyrig.h"
+
 namespace anyrig {
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using testing_support::RunResult;
+using testing_support::Slurp;
 
 class CmdTextTest : public ::testing::Test {
  protected:
@@ -36,13 +30,7 @@ class CmdTextTest : public ::testing::Test {
   void TearDown() override { std::system(("rm -rf '" + dir_ + "'").c_str()); }
 
   // Runs `anyrig ARGS` (ARGS already shell-quoted).
-  RunResult Run(const std::string& args) {
-    const std::string out = dir_ + "/stdout", err = dir_ + "/stderr";
-    const std::string command =
-        std::string("'") + ANYRIG_BINARY + "' " + args + " > '" + out + "' 2> '" + err + "'";
-    const int status = std::system(command.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, Slurp(out), Slurp(err)};
-  }
+  RunResult Run(const std::string& args) { return testing_support::RunAnyrig(args, dir_); }
 
   std::string dir_;
 };
