@@ -32,6 +32,7 @@
 #include <unordered_set>
 
 #include "skeleton/features.h"
+#include "skeleton/file_io.h"
 #include "skeleton/rotation.h"
 
 namespace anyrig {
@@ -890,36 +891,7 @@ Status WriteBvhFile(const std::string& path, const Skeleton& skeleton, const Mot
   } catch (const std::invalid_argument& e) {
     return Status::Error(path + ": " + e.what());
   }
-  std::string tmp = path + ".tmp.XXXXXX";
-  const int fd = ::mkstemp(tmp.data());
-  if (fd < 0) {
-    return Status::Error(path +
-                         ": cannot create a temporary file next to it: " + std::strerror(errno));
-  }
-  size_t written = 0;
-  while (written < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + written, text.size() - written);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const std::string why = std::strerror(errno);
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      return Status::Error(path + ": write failed: " + why);
-    }
-    written += static_cast<size_t>(n);
-  }
-  ::fchmod(fd, 0644);
-  if (::close(fd) != 0) {
-    const std::string why = std::strerror(errno);
-    ::unlink(tmp.c_str());
-    return Status::Error(path + ": write failed: " + why);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    ::unlink(tmp.c_str());
-    return Status::Error(path + ": cannot rename the temporary file into place: " + why);
-  }
-  return Status::Ok();
+  return WriteFileAtomically(path, text);
 }
 
 }  // namespace anyrig

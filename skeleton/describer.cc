@@ -12,6 +12,8 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "skeleton/file_io.h"
+
 namespace anyrig {
 namespace {
 
@@ -1416,11 +1418,9 @@ Result<DescriptionOverrides> ReadDescriptionOverridesString(const std::string& y
 }
 
 Result<DescriptionOverrides> ReadDescriptionOverridesFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(path + ": cannot open");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return ReadDescriptionOverridesString(buffer.str(), path);
+  Result<std::string> text = ReadWholeFile(path);
+  if (!text.ok()) return text.status();
+  return ReadDescriptionOverridesString(*text, path);
 }
 
 Status ApplyDescriptionOverrides(const DescriptionOverrides& overrides, const Skeleton& skeleton,
@@ -1481,22 +1481,7 @@ std::string WriteDescriptionsYaml(const Skeleton& skeleton,
 Status WriteDescriptionsYamlFile(const std::string& path, const Skeleton& skeleton,
                                  const std::vector<JointDescription>& descriptions,
                                  const std::string& rig) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::Error(path + ": cannot write " + tmp);
-    out << WriteDescriptionsYaml(skeleton, descriptions, rig);
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      return Status::Error(path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    return Status::Error(path + ": cannot rename " + tmp);
-  }
-  return Status::Ok();
+  return WriteFileAtomically(path, WriteDescriptionsYaml(skeleton, descriptions, rig));
 }
 
 }  // namespace anyrig

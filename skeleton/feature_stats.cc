@@ -9,6 +9,8 @@
 #include <set>
 #include <sstream>
 
+#include "skeleton/file_io.h"
+
 namespace anyrig {
 namespace {
 
@@ -360,30 +362,13 @@ Status SaveFeatureStats(const std::string& path, const FeatureStats& stats) {
       stats.static_count.size() != kStaticFeatureDim) {
     return Status::Error(path + ": feature stats arrays have the wrong sizes");
   }
-  const std::string temporary = path + ".tmp";
-  {
-    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
-    if (!file) return Status::Error(path + ": cannot open " + temporary + " for writing");
-    file << FeatureStatsToYaml(stats);
-    file.flush();
-    if (!file) {
-      std::remove(temporary.c_str());
-      return Status::Error(path + ": write failed");
-    }
-  }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
-    std::remove(temporary.c_str());
-    return Status::Error(path + ": cannot rename " + temporary + " into place");
-  }
-  return Status::Ok();
+  return WriteFileAtomically(path, FeatureStatsToYaml(stats));
 }
 
 Result<FeatureStats> LoadFeatureStats(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) return Status::Error(path + ": cannot open for reading");
-  std::stringstream text;
-  text << file.rdbuf();
-  return FeatureStatsFromYaml(text.str(), path);
+  Result<std::string> text = ReadWholeFile(path);
+  if (!text.ok()) return text.status();
+  return FeatureStatsFromYaml(*text, path);
 }
 
 Status NormalizeDynamic(const FeatureStats& stats, const std::vector<bool>& animated_translation,

@@ -3,6 +3,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "skeleton/file_io.h"
+
 namespace anyrig {
 namespace {
 
@@ -198,11 +200,9 @@ Result<std::vector<ManifestEntry>> ParseManifest(const std::string& text,
 }
 
 Result<std::vector<ManifestEntry>> ReadManifest(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(path + ": cannot open the manifest");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return ParseManifest(text.str(), path);
+  Result<std::string> text = ReadWholeFile(path);
+  if (!text.ok()) return text.status();
+  return ParseManifest(*text, path);
 }
 
 }  // namespace anyrig

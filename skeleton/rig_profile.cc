@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "skeleton/file_io.h"
 #include "skeleton/kinematics.h"
 
 namespace anyrig {
@@ -387,11 +388,9 @@ Result<RigProfile> ParseRigProfile(const std::string& yaml_text, const std::stri
 }
 
 Result<RigProfile> LoadRigProfile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(path + ": cannot open");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return ParseRigProfile(buffer.str(), path);
+  Result<std::string> text = ReadWholeFile(path);
+  if (!text.ok()) return text.status();
+  return ParseRigProfile(*text, path);
 }
 
 Result<std::vector<RigProfile>> LoadRigProfiles(const std::string& folder) {

@@ -5,7 +5,6 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 
 namespace anyrig::render {
 
@@ -20,21 +19,6 @@ Status CommitTemporary(const std::string& temporary, const std::string& path) {
     return Status::Error(path + ": cannot write (" + why + ")");
   }
   return Status::Ok();
-}
-
-Status WriteFileAtomically(const std::string& path, const std::string& data) {
-  const std::string temporary = TemporaryPathFor(path);
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::Error(path + ": cannot create (" + std::strerror(errno) + ")");
-    out.write(data.data(), static_cast<std::streamsize>(data.size()));
-    out.close();
-    if (!out) {
-      std::remove(temporary.c_str());
-      return Status::Error(path + ": write failed");
-    }
-  }
-  return CommitTemporary(temporary, path);
 }
 
 }  // namespace anyrig::render

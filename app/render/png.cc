@@ -207,11 +207,9 @@ Result<Image> DecodePng(const std::string& bytes, const std::string& name) {
 }
 
 Result<Image> ReadPngFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(path + ": cannot open");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return DecodePng(text.str(), path);
+  Result<std::string> bytes = ReadWholeFile(path);
+  if (!bytes.ok()) return bytes.status();
+  return DecodePng(*bytes, path);
 }
 
 }  // namespace anyrig::render
