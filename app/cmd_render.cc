@@ -2,16 +2,13 @@
 //   anyrig render IN.bvh [IN2.bvh ...] -o out.mp4|out.gif|out.png [--frames a:b] [--fps N]
 //                 [--size WxH] [--view auto|front|side|top] [--title TEXT] [--label TEXT]...
 #include <cstdlib>
-#include <filesystem>
 #include <iostream>
 #include <string>
 #include <vector>
 
 #include "app/command.h"
 #include "app/cli_args.h"
-#include "app/render/manifest_caption.h"
 #include "app/render/renderer.h"
-#include "skeleton/bvh.h"
 
 namespace anyrig::app {
 namespace {
@@ -77,12 +74,9 @@ int RunRender(const std::vector<std::string>& args) {
     if (!s.ok()) return usage_error(s);
   }
   if (parsed->Has("--fps")) {
-    char* end = nullptr;
-    const std::string text = parsed->Get("--fps");
-    options.fps = std::strtod(text.c_str(), &end);
-    if (text.empty() || *end != '\0' || !(options.fps > 0.0) || options.fps > 240.0) {
-      return usage_error(Status::Error("--fps: expected a number in (0, 240], got '" + text + "'"));
-    }
+    auto fps = render::ParseFps(parsed->Get("--fps"));
+    if (!fps.ok()) return usage_error(fps.status());
+    options.fps = *fps;
   }
   if (parsed->Has("--sheet")) {
     const std::string text = parsed->Get("--sheet");
@@ -104,28 +98,16 @@ int RunRender(const std::vector<std::string>& args) {
     options.up = *up;
   }
   options.title = parsed->Get("--title");
-  const std::vector<std::string> labels = parsed->GetAll("--label");
-  if (labels.size() > parsed->positional.size()) {
+  if (parsed->GetAll("--label").size() > parsed->positional.size()) {
     return usage_error(Status::Error("more --label options than files"));
   }
-
-  std::vector<render::RenderClip> clips;
-  for (size_t i = 0; i < parsed->positional.size(); ++i) {
-    const std::string& path = parsed->positional[i];
-    auto file = ReadBvhFile(path);
-    if (!file.ok()) {
-      std::cerr << "anyrig render: " << file.status().message() << "\n";
-      return 1;
-    }
-    render::RenderClip clip;
-    clip.label = i < labels.size() ? labels[i] : std::filesystem::path(path).filename().string();
-    clip.caption = render::FindManifestCaption(path);
-    clip.skeleton = std::move(file->skeleton);
-    clip.motion = std::move(file->motion);
-    clips.push_back(std::move(clip));
+  auto clips = render::LoadClips(parsed->positional, parsed->GetAll("--label"));
+  if (!clips.ok()) {
+    std::cerr << "anyrig render: " << clips.status().message() << "\n";
+    return 1;
   }
   render::RenderStats stats;
-  Status done = render::RenderToFile(clips, options, output, &stats);
+  Status done = render::RenderToFile(*clips, options, output, &stats);
   if (!done.ok()) {
     std::cerr << "anyrig render: " << done.message() << "\n";
     return 1;

@@ -8,9 +8,8 @@
 
 #include "app/command.h"
 #include "app/cli_args.h"
-#include "app/render/manifest_caption.h"
+#include "app/render/renderer.h"
 #include "app/render/viewer.h"
-#include "skeleton/bvh.h"
 
 namespace anyrig::app {
 namespace {
@@ -68,12 +67,9 @@ int RunView(const std::vector<std::string>& args) {
     if (!s.ok()) return usage_error(s);
   }
   if (parsed->Has("--fps")) {
-    const std::string text = parsed->Get("--fps");
-    char* end = nullptr;
-    options.max_fps = std::strtod(text.c_str(), &end);
-    if (text.empty() || *end != '\0' || !(options.max_fps > 0.0) || options.max_fps > 240.0) {
-      return usage_error(Status::Error("--fps: expected a number in (0, 240], got '" + text + "'"));
-    }
+    auto fps = render::ParseFps(parsed->Get("--fps"));
+    if (!fps.ok()) return usage_error(fps.status());
+    options.max_fps = *fps;
   }
   if (parsed->Has("--up")) {
     auto up = render::ParseUpAxis(parsed->Get("--up"));
@@ -82,26 +78,15 @@ int RunView(const std::vector<std::string>& args) {
   }
   options.title = parsed->Get("--title");
   options.three_js = parsed->Get("--three");
-  const std::vector<std::string> labels = parsed->GetAll("--label");
-  if (labels.size() > parsed->positional.size()) {
+  if (parsed->GetAll("--label").size() > parsed->positional.size()) {
     return usage_error(Status::Error("more --label options than files"));
   }
-  std::vector<render::RenderClip> clips;
-  for (size_t i = 0; i < parsed->positional.size(); ++i) {
-    const std::string& path = parsed->positional[i];
-    auto file = ReadBvhFile(path);
-    if (!file.ok()) {
-      std::cerr << "anyrig view: " << file.status().message() << "\n";
-      return 1;
-    }
-    render::RenderClip clip;
-    clip.label = i < labels.size() ? labels[i] : std::filesystem::path(path).filename().string();
-    clip.caption = render::FindManifestCaption(path);
-    clip.skeleton = std::move(file->skeleton);
-    clip.motion = std::move(file->motion);
-    clips.push_back(std::move(clip));
+  auto clips = render::LoadClips(parsed->positional, parsed->GetAll("--label"));
+  if (!clips.ok()) {
+    std::cerr << "anyrig view: " << clips.status().message() << "\n";
+    return 1;
   }
-  Status written = render::WriteViewerPage(clips, options, output);
+  Status written = render::WriteViewerPage(*clips, options, output);
   if (!written.ok()) {
     std::cerr << "anyrig view: " << written.message() << "\n";
     return 1;

@@ -5,11 +5,15 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <memory>
 
 #include "app/render/font.h"
+#include "app/render/manifest_caption.h"
 #include "app/render/png.h"
 #include "app/render/video.h"
+#include "skeleton/bvh.h"
 
 namespace anyrig::render {
 namespace {
@@ -403,6 +407,32 @@ Status ParseFrameRange(const std::string& text, int* first, int* end) {
   *first = a;
   *end = b;
   return Status::Ok();
+}
+
+Result<double> ParseFps(const std::string& text, const std::string& option) {
+  char* end = nullptr;
+  const double fps = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !(fps > 0.0) || fps > 240.0) {
+    return Status::Error(option + ": expected a number in (0, 240], got '" + text + "'");
+  }
+  return fps;
+}
+
+Result<std::vector<RenderClip>> LoadClips(const std::vector<std::string>& paths,
+                                          const std::vector<std::string>& labels) {
+  if (labels.size() > paths.size()) return Status::Error("more --label options than files");
+  std::vector<RenderClip> clips;
+  for (size_t i = 0; i < paths.size(); ++i) {
+    Result<BvhFile> file = ReadBvhFile(paths[i]);
+    if (!file.ok()) return file.status();
+    RenderClip clip;
+    clip.label = i < labels.size() ? labels[i] : std::filesystem::path(paths[i]).filename().string();
+    clip.caption = FindManifestCaption(paths[i]);
+    clip.skeleton = std::move(file->skeleton);
+    clip.motion = std::move(file->motion);
+    clips.push_back(std::move(clip));
+  }
+  return clips;
 }
 
 Result<Image> RenderFrame(const std::vector<RenderClip>& clips, const RenderOptions& options,

@@ -24,6 +24,8 @@ Result<UpAxis> ParseUpAxis(const std::string& text);  // "auto", "y", "z"
 Status ParseSize(const std::string& text, int* width, int* height);
 // "a:b" (frames a..b-1), "a:" or ":b"; *end is -1 for open ranges.
 Status ParseFrameRange(const std::string& text, int* first, int* end);
+// A frame rate in (0, 240] for `option` (named in the error).
+Result<double> ParseFps(const std::string& text, const std::string& option = "--fps");
 
 struct RenderClip {
   std::string label;    // shown on the panel, e.g. the file name
@@ -31,6 +33,11 @@ struct RenderClip {
   Skeleton skeleton;
   Motion motion;
 };
+
+// Reads each BVH file as a clip: its label (labels[i], else the file name) and its manifest
+// caption. More labels than files is an error; so is a file that does not read.
+Result<std::vector<RenderClip>> LoadClips(const std::vector<std::string>& paths,
+                                          const std::vector<std::string>& labels);
 
 struct RenderOptions {
   int width = 0;  // whole image; 0: 640x360 for video, 220 px square cells for sheets
