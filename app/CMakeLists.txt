@@ -1,3 +1,4 @@
+include(GNUInstallDirs)
 # app/render: stick-figure renderer and HTML viewer, a library of the program's own.
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/render/CMakeLists.txt")
   add_subdirectory(render)
@@ -7,19 +8,38 @@ endif()
 add_library(anyrig_cli STATIC cli_args.cc)
 target_link_libraries(anyrig_cli PUBLIC anyrig_skeleton)
 
+# Subcommands that need LibTorch; they run inside anyrig_torch.so (see app/torch_module.h).
+set(TORCH_COMMAND_SOURCES cmd_text.cc)
+
 # The `anyrig` program. Each cmd_*.cc registers its own subcommand (see app/command.h).
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
-list(FILTER APP_SOURCES EXCLUDE REGEX "cli_args\\.cc$")
-# A torch-free build (-DANYRIG_WITH_TORCH=OFF) has no text encoder: leave its subcommand out.
-if(NOT TARGET anyrig_text)
-  list(FILTER APP_SOURCES EXCLUDE REGEX "cmd_text\\.cc$")
-endif()
+list(FILTER APP_SOURCES EXCLUDE REGEX "/(cli_args|torch_module_main|torch_commands)\\.cc$")
+foreach(src ${TORCH_COMMAND_SOURCES})
+  list(FILTER APP_SOURCES EXCLUDE REGEX "/${src}$")
+endforeach()
 add_executable(anyrig ${APP_SOURCES})
 target_link_libraries(anyrig PRIVATE anyrig_cli anyrig_skeleton)
-foreach(lib anyrig_text anyrig_render anyrig_tokenizer anyrig_generator anyrig_train)
-  if(TARGET ${lib})
-    target_link_libraries(anyrig PRIVATE ${lib})
-    string(TOUPPER ${lib} upper)
-    target_compile_definitions(anyrig PRIVATE HAVE_${upper}=1)
-  endif()
-endforeach()
+if(TARGET anyrig_render)
+  target_link_libraries(anyrig PRIVATE anyrig_render)
+endif()
+
+# A torch-free build (-DANYRIG_WITH_TORCH=OFF) has no text encoder and no module.
+if(TARGET anyrig_text)
+  add_library(anyrig_torch MODULE torch_module_main.cc ${TORCH_COMMAND_SOURCES})
+  set_target_properties(anyrig_torch PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden
+    VISIBILITY_INLINES_HIDDEN ON)
+  # -Bsymbolic: the module's own command table, never the program's.
+  target_link_libraries(anyrig_torch PRIVATE anyrig_cli anyrig_skeleton -Wl,-Bsymbolic
+    -Wl,--no-undefined)
+  foreach(lib anyrig_text anyrig_tokenizer anyrig_generator anyrig_train)
+    if(TARGET ${lib})
+      target_link_libraries(anyrig_torch PRIVATE ${lib})
+    endif()
+  endforeach()
+  target_sources(anyrig PRIVATE torch_commands.cc)
+  target_link_libraries(anyrig PRIVATE ${CMAKE_DL_LIBS})
+  target_compile_definitions(anyrig PRIVATE
+    ANYRIG_TORCH_MODULE_BUILD_PATH="$<TARGET_FILE:anyrig_torch>")
+  add_dependencies(anyrig anyrig_torch)
+  install(TARGETS anyrig_torch LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}/anyrig")
+endif()

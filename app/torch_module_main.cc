@@ -1,0 +1,34 @@
+// Entry point of anyrig_torch.so (see app/torch_module.h). The module keeps its own command
+// table, filled by the cmd_*.cc files linked into it.
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "app/command.h"
+#include "app/torch_module.h"
+
+namespace anyrig::app {
+std::map<std::string, CommandInfo>& CommandTable() {
+  static std::map<std::string, CommandInfo> table;
+  return table;
+}
+}  // namespace anyrig::app
+
+extern "C" __attribute__((visibility("default"))) int anyrig_torch_command(int argc,
+                                                                        const char* const* argv) {
+  if (argc < 1) return 2;
+  const std::vector<std::string> args(argv, argv + argc);
+  auto& table = anyrig::app::CommandTable();
+  auto it = table.find(args[0]);
+  if (it == table.end()) {
+    std::cerr << "anyrig: the LibTorch module has no subcommand '" << args[0] << "'\n";
+    return 2;
+  }
+  try {
+    return it->second.handler(args);
+  } catch (const std::exception& e) {
+    std::cerr << "anyrig " << args[0] << ": internal error: " << e.what() << "\n";
+    return 70;
+  }
+}
