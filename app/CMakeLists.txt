@@ -4,8 +4,8 @@ if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/render/CMakeLists.txt")
   add_subdirectory(render)
 endif()
 
-# Option parsing shared by every subcommand (a library so tests/app can test it).
-add_library(anyrig_cli STATIC cli_args.cc)
+# Option parsing and dispatch shared by every subcommand (a library so tests/app can test it).
+add_library(anyrig_cli STATIC cli_args.cc command.cc)
 target_link_libraries(anyrig_cli PUBLIC anyrig_skeleton)
 
 # Subcommands that need LibTorch; they run inside anyrig_torch.so (see app/torch_module.h).
@@ -13,7 +13,7 @@ set(TORCH_COMMAND_SOURCES cmd_text.cc)
 
 # The `anyrig` program. Each cmd_*.cc registers its own subcommand (see app/command.h).
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
-list(FILTER APP_SOURCES EXCLUDE REGEX "/(cli_args|torch_module_main|torch_commands)\\.cc$")
+list(FILTER APP_SOURCES EXCLUDE REGEX "/(cli_args|command|torch_module_main|torch_commands)\\.cc$")
 foreach(src ${TORCH_COMMAND_SOURCES})
   list(FILTER APP_SOURCES EXCLUDE REGEX "/${src}$")
 endforeach()

@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,5 +25,10 @@ struct CommandRegistration {
     CommandTable()[name] = CommandInfo{summary, std::move(handler)};
   }
 };
+
+// Runs the subcommand args[0] of `table`: its exit code, 70 (after a message) when it throws,
+// which only bugs do, or nullopt when `table` has no such subcommand.
+std::optional<int> RunCommand(const std::map<std::string, CommandInfo>& table,
+                              const std::vector<std::string>& args);
 
 }  // namespace anyrig::app

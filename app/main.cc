@@ -1,5 +1,5 @@
 // anyrig: one program, one subcommand per feature (`anyrig SUBCOMMAND --help`).
-#include <exception>
+#include <optional>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -29,18 +29,11 @@ int main(int argc, char** argv) {
     PrintUsage(args.empty() ? std::cerr : std::cout);
     return args.empty() ? 2 : 0;
   }
-  auto& table = anyrig::app::CommandTable();
-  auto it = table.find(args[0]);
-  if (it == table.end()) {
+  const std::optional<int> code = anyrig::app::RunCommand(anyrig::app::CommandTable(), args);
+  if (!code) {
     std::cerr << "anyrig: unknown subcommand '" << args[0] << "'\n\n";
     PrintUsage(std::cerr);
     return 2;
   }
-  try {
-    return it->second.handler(args);
-  } catch (const std::exception& e) {
-    // Only bugs reach here: user errors are reported by the handlers as Status messages.
-    std::cerr << "anyrig " << args[0] << ": internal error: " << e.what() << "\n";
-    return 70;
-  }
+  return *code;
 }

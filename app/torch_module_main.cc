@@ -1,6 +1,6 @@
 // Entry point of anyrig_torch.so (see app/torch_module.h). The module keeps its own command
 // table, filled by the cmd_*.cc files linked into it.
-#include <exception>
+#include <optional>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -19,16 +19,10 @@ extern "C" __attribute__((visibility("default"))) int anyrig_torch_command(int a
                                                                         const char* const* argv) {
   if (argc < 1) return 2;
   const std::vector<std::string> args(argv, argv + argc);
-  auto& table = anyrig::app::CommandTable();
-  auto it = table.find(args[0]);
-  if (it == table.end()) {
+  const std::optional<int> code = anyrig::app::RunCommand(anyrig::app::CommandTable(), args);
+  if (!code) {
     std::cerr << "anyrig: the LibTorch module has no subcommand '" << args[0] << "'\n";
     return 2;
   }
-  try {
-    return it->second.handler(args);
-  } catch (const std::exception& e) {
-    std::cerr << "anyrig " << args[0] << ": internal error: " << e.what() << "\n";
-    return 70;
-  }
+  return *code;
 }
