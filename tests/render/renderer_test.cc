@@ -6,7 +6,6 @@
 #include <filesystem>
 
 #include "app/render/png.h"
-#include "skeleton/bvh.h"
 
 namespace anyrig::render {
 namespace {
@@ -14,13 +13,10 @@ namespace {
 namespace fs = std::filesystem;
 
 RenderClip ExampleClip(const std::string& name) {
-  auto file = ReadBvhFile(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/" + name + ".bvh");
-  EXPECT_TRUE(file.ok()) << file.status().message();
-  RenderClip clip;
-  clip.label = name;
+  auto clips = LoadClips({std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/" + name + ".bvh"}, {name});
+  EXPECT_TRUE(clips.ok()) << clips.status().message();
+  RenderClip clip = clips.ok() ? std::move(clips->front()) : RenderClip{};
   clip.caption = "a test caption";
-  clip.skeleton = std::move(file->skeleton);
-  clip.motion = std::move(file->motion);
   return clip;
 }
 

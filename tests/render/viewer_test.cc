@@ -8,7 +8,6 @@
 #include <sstream>
 
 #include "app/render/png.h"
-#include "skeleton/bvh.h"
 
 namespace anyrig::render {
 namespace {
@@ -16,13 +15,10 @@ namespace {
 namespace fs = std::filesystem;
 
 RenderClip ExampleClip(const std::string& name) {
-  auto file = ReadBvhFile(std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/" + name + ".bvh");
-  EXPECT_TRUE(file.ok()) << file.status().message();
-  RenderClip clip;
-  clip.label = name;
+  auto clips = LoadClips({std::string(ANYRIG_SOURCE_DIR) + "/examples/rigs/" + name + ".bvh"}, {name});
+  EXPECT_TRUE(clips.ok()) << clips.status().message();
+  RenderClip clip = clips.ok() ? std::move(clips->front()) : RenderClip{};
   clip.caption = "walks </script> & <b>";
-  clip.skeleton = std::move(file->skeleton);
-  clip.motion = std::move(file->motion);
   return clip;
 }
 
