@@ -11,6 +11,15 @@
 namespace anyrig::text {
 namespace {
 
+// Moves a completely written temporary file over `path` (removing it on failure).
+Status RenameIntoPlace(const std::string& temp, const std::string& path) {
+  if (std::rename(temp.c_str(), path.c_str()) != 0) {
+    std::remove(temp.c_str());
+    return Status::Error(path + ": cannot rename " + temp + " into place");
+  }
+  return Status::Ok();
+}
+
 constexpr char kTokenizerDataset[] = "tokenizer/sentencepiece_model";
 constexpr char kVersionAttribute[] = "format_version";
 
@@ -129,11 +138,7 @@ Status WriteWeightFile(const std::string& path, const WeightFile& file) {
       return Status::Error(path + ": writing " + temp + " failed");
     }
   }
-  if (std::rename(temp.c_str(), path.c_str()) != 0) {
-    std::remove(temp.c_str());
-    return Status::Error(path + ": cannot rename " + temp + " into place");
-  }
-  return Status::Ok();
+  return RenameIntoPlace(temp, path);
 }
 
 Result<WeightFile> ReadWeightFile(const std::string& path, int format_version,
@@ -228,11 +233,7 @@ Status WriteEmbeddingFile(const std::string& path, const std::vector<std::string
       return Status::Error(path + ": writing " + temp + " failed");
     }
   }
-  if (std::rename(temp.c_str(), path.c_str()) != 0) {
-    std::remove(temp.c_str());
-    return Status::Error(path + ": cannot rename " + temp + " into place");
-  }
-  return Status::Ok();
+  return RenameIntoPlace(temp, path);
 }
 
 }  // namespace anyrig::text
