@@ -10,6 +10,11 @@ target_link_libraries(anyrig_cli PUBLIC anyrig_skeleton)
 
 # Subcommands that need LibTorch; they run inside anyrig_torch.so (see app/torch_module.h).
 set(TORCH_COMMAND_SOURCES cmd_text.cc)
+foreach(src cmd_train.cc cmd_codec.cc cmd_eval.cc cmd_bench.cc)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${src}")
+    list(APPEND TORCH_COMMAND_SOURCES ${src})
+  endif()
+endforeach()
 
 # The `anyrig` program. Each cmd_*.cc registers its own subcommand (see app/command.h).
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")

@@ -64,6 +64,21 @@ int RunInTorchModule(const std::vector<std::string>& args) {
 
 const CommandRegistration kText{"text", "sentence encoder: embed text, token ids, similarity",
                                 RunInTorchModule};
+const CommandRegistration kTrain{"train", "train the tokenizer on a manifest or a folder of BVH files",
+                                 RunInTorchModule};
+const CommandRegistration kModel{"model", "model sizes: parameters, GFLOP per window",
+                                 RunInTorchModule};
+const CommandRegistration kTokenize{"tokenize", "BVH clip(s) -> 6 layers of motion tokens (HDF5)",
+                                    RunInTorchModule};
+const CommandRegistration kDetokenize{"detokenize", "motion tokens -> BVH on any rig",
+                                      RunInTorchModule};
+const CommandRegistration kReconstruct{"reconstruct", "BVH -> tokens -> BVH on the same rig",
+                                       RunInTorchModule};
+const CommandRegistration kRetarget{"retarget", "motion of one rig onto another (any species)",
+                                    RunInTorchModule};
+const CommandRegistration kEval{"eval", "metrics of the tokenizer on a manifest split",
+                                RunInTorchModule};
+const CommandRegistration kBench{"bench", "training and tokenization throughput", RunInTorchModule};
 
 }  // namespace
 }  // namespace anyrig::app

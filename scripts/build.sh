@@ -4,8 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release > build.log 2>&1 || { cat build.log; exit 1; }
-cmake --build build -j "$(nproc)" 2>&1 | tee -a build.log | grep -E "error|warning: unused|Error" || true
-[ "${PIPESTATUS[0]}" -eq 0 ] || { tail -50 build.log; exit 1; }
+status=0
+cmake --build build -j "$(nproc)" >> build.log 2>&1 || status=$?
+grep -E "error|warning: unused|Error" build.log || true
+[ "$status" -eq 0 ] || { tail -50 build.log; echo "build: FAILED" >&2; exit 1; }
 for step in scripts/prepare-*.sh; do
   [ -e "$step" ] && bash "$step"
 done

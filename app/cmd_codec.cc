@@ -1,0 +1,392 @@
+// `anyrig tokenize | detokenize | reconstruct | retarget`: the tokenizer on BVH files.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "app/cli_args.h"
+#include "app/command.h"
+#include "skeleton/bvh.h"
+#include "skeleton/manifest.h"
+#include "text/sentence_encoder.h"
+#include "train/motion_codec.h"
+#include "train/tokens_file.h"
+
+namespace {
+
+using anyrig::Result;
+using anyrig::Status;
+using anyrig::app::OptionSpec;
+using anyrig::app::ParsedArgs;
+using anyrig::train::MotionCodec;
+
+constexpr int kExitInput = 1, kExitUsage = 2;
+
+std::vector<OptionSpec> CommonOptions() {
+  return {
+      {"--model", "", "MODEL", "tokenizer model (default " + anyrig::train::DefaultTokenizerPath() + ")"},
+      {"--threads", "", "T", "LibTorch threads (default 2)"},
+      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::train::DefaultProfilesDir() + ")"},
+  };
+}
+
+std::vector<OptionSpec> With(std::vector<OptionSpec> extra) {
+  for (const OptionSpec& o : CommonOptions()) extra.push_back(o);
+  return extra;
+}
+
+struct Session {
+  std::unique_ptr<anyrig::text::SentenceEncoder> encoder;
+  std::unique_ptr<MotionCodec> codec;
+};
+
+// Loads the encoder and the model named by --model; prints why on failure.
+bool Open(const ParsedArgs& p, const std::string& who, Session* s) {
+  int threads = 2;
+  if (p.Has("--threads")) {
+    try {
+      threads = std::stoi(p.Get("--threads"));
+    } catch (const std::exception&) {
+      threads = 0;
+    }
+    if (threads < 1) {
+      std::cerr << who << ": --threads needs a positive integer\n";
+      return false;
+    }
+  }
+  anyrig::text::SetTorchThreads(threads);
+  auto encoder = anyrig::text::SentenceEncoder::Load(anyrig::text::DefaultWeightsPath());
+  if (!encoder.ok()) {
+    std::cerr << who << ": sentence encoder: " << encoder.status().message() << "\n";
+    return false;
+  }
+  s->encoder = std::move(encoder).value();
+  auto codec = MotionCodec::Load(p.Get("--model", anyrig::train::DefaultTokenizerPath()),
+                                 s->encoder.get(), p.Get("--profiles"));
+  if (!codec.ok()) {
+    std::cerr << who << ": " << codec.status().message() << "\n";
+    return false;
+  }
+  s->codec = std::move(codec).value();
+  return true;
+}
+
+bool Parse(const std::vector<std::string>& args, size_t first, const std::vector<OptionSpec>& specs,
+           const std::string& usage, ParsedArgs* out, int* exit_code) {
+  auto parsed = anyrig::app::ParseArgs(args, first, specs);
+  if (!parsed.ok()) {
+    std::cerr << "anyrig " << args[0] << ": " << parsed.status().message() << "\n" << usage;
+    *exit_code = kExitUsage;
+    return false;
+  }
+  if (parsed->help) {
+    std::cout << usage << "\noptions:\n";
+    anyrig::app::PrintOptions(std::cout, specs);
+    *exit_code = 0;
+    return false;
+  }
+  *out = std::move(parsed).value();
+  return true;
+}
+
+int WriteMotion(const std::string& who, const std::string& path, const anyrig::Skeleton& skeleton,
+                const Result<anyrig::Motion>& motion) {
+  if (!motion.ok()) {
+    std::cerr << who << ": " << motion.status().message() << "\n";
+    return kExitInput;
+  }
+  const Status s = anyrig::WriteBvhFile(path, skeleton, *motion);
+  if (!s.ok()) {
+    std::cerr << who << ": " << s.message() << "\n";
+    return kExitInput;
+  }
+  std::cerr << "wrote " << path << " (" << motion->num_frames << " frames at " << motion->fps
+            << " fps)\n";
+  return 0;
+}
+
+// ---- tokenize
+
+const char kTokenizeUsage[] =
+    "usage: anyrig tokenize IN.bvh -o TOKENS.h5 [options]\n"
+    "       anyrig tokenize --manifest M [--split S] -o CORPUS.h5 [--resume] [options]\n"
+    "  6 layers of motion tokens per clip: HDF5 group clips/<file> with `tokens` int32 [T', 6]\n";
+
+anyrig::train::TokenClip MakeTokenClip(const MotionCodec& codec,
+                                       const anyrig::train::PreparedClip& clip,
+                                       const torch::Tensor& tokens, const std::string& source) {
+  anyrig::train::TokenClip c;
+  c.name = anyrig::train::TokenGroupName(source);
+  c.source = source;
+  c.fps = clip.source_fps;
+  c.frames = clip.source_motion.num_frames;
+  c.model_frames = clip.features.features.num_frames;
+  c.rig_hash = clip.target.hash;
+  c.tokens = tokens;
+  return c;
+}
+
+anyrig::train::TokensFile EmptyTokensFile(const MotionCodec& codec) {
+  anyrig::train::TokensFile f;
+  const auto& cfg = codec.model().config();
+  f.model_hash = codec.model_hash();
+  f.layers = cfg.bottleneck.layers;
+  f.codebook_size = cfg.bottleneck.codebook_size;
+  f.downsample = cfg.bottleneck.downsample;
+  f.model_fps = cfg.data.fps;
+  return f;
+}
+
+int RunTokenize(const std::vector<std::string>& args) {
+  const auto specs = With({{"-o", "-o", "OUT.h5", "output tokens file (required)"},
+                           {"--manifest", "", "FILE", "tokenize every clip of a manifest split"},
+                           {"--split", "", "S", "manifest split (default train)"},
+                           {"--resume", "", "", "continue an interrupted --manifest run"}});
+  ParsedArgs p;
+  int code = 0;
+  if (!Parse(args, 1, specs, kTokenizeUsage, &p, &code)) return code;
+  const std::string out = p.Get("-o");
+  if (out.empty()) {
+    std::cerr << "anyrig tokenize: -o OUT.h5 is required\n" << kTokenizeUsage;
+    return kExitUsage;
+  }
+  const bool manifest = p.Has("--manifest");
+  if (manifest == (p.positional.size() == 1) || p.positional.size() > 1) {
+    std::cerr << "anyrig tokenize: give one IN.bvh or --manifest M\n" << kTokenizeUsage;
+    return kExitUsage;
+  }
+  Session s;
+  if (!Open(p, "anyrig tokenize", &s)) return kExitInput;
+  anyrig::train::TokensFile file = EmptyTokensFile(*s.codec);
+  if (!manifest) {
+    auto clip = s.codec->PrepareClip(p.positional[0]);
+    if (!clip.ok()) {
+      std::cerr << "anyrig tokenize: " << clip.status().message() << "\n";
+      return kExitInput;
+    }
+    auto tokens = s.codec->Tokenize(*clip);
+    if (!tokens.ok()) {
+      std::cerr << "anyrig tokenize: " << tokens.status().message() << "\n";
+      return kExitInput;
+    }
+    file.clips.push_back(MakeTokenClip(*s.codec, *clip, *tokens, p.positional[0]));
+    const Status w = anyrig::train::WriteTokensFile(out, file);
+    if (!w.ok()) {
+      std::cerr << "anyrig tokenize: " << w.message() << "\n";
+      return kExitInput;
+    }
+    std::cerr << "wrote " << out << ": " << tokens->size(0) << " x " << tokens->size(1)
+              << " tokens\n";
+    return 0;
+  }
+  const std::string manifest_path = p.Get("--manifest");
+  const std::string split = p.Get("--split", "train");
+  auto entries = anyrig::ReadManifest(manifest_path);
+  if (!entries.ok()) {
+    std::cerr << "anyrig tokenize: " << entries.status().message() << "\n";
+    return kExitInput;
+  }
+  std::vector<anyrig::ManifestEntry> selected;
+  for (const auto& e : *entries) {
+    if (e.split == split) selected.push_back(e);
+  }
+  if (selected.empty()) {
+    std::cerr << "anyrig tokenize: " << manifest_path << ": no clip in split '" << split << "'\n";
+    return kExitInput;
+  }
+  // Progress survives a kill in OUT.partial (written atomically every 20 s); --resume reads it.
+  const std::string partial = out + ".partial";
+  std::map<std::string, bool> done;
+  if (p.Has("--resume") && access(partial.c_str(), R_OK) == 0) {
+    auto previous = anyrig::train::ReadTokensFile(partial);
+    if (!previous.ok()) {
+      std::cerr << "anyrig tokenize: --resume: " << previous.status().message() << "\n";
+      return kExitInput;
+    }
+    if (previous->model_hash != file.model_hash) {
+      std::cerr << "anyrig tokenize: --resume: " << partial << " was made by another model\n";
+      return kExitInput;
+    }
+    file.clips = previous->clips;
+    for (const auto& c : file.clips) done[c.source] = true;
+    std::cerr << "resuming: " << file.clips.size() << " clips already tokenized\n";
+  }
+  const std::string root = manifest_path.substr(0, manifest_path.rfind('/') + 1);
+  auto last_save = std::chrono::steady_clock::now();
+  size_t index = 0;
+  for (const auto& e : selected) {
+    ++index;
+    if (done.count(e.file)) continue;
+    auto clip = s.codec->PrepareClip(root + e.file);
+    if (!clip.ok()) {
+      std::cerr << "\nanyrig tokenize: " << clip.status().message() << "\n";
+      return kExitInput;
+    }
+    auto tokens = s.codec->Tokenize(*clip);
+    if (!tokens.ok()) {
+      std::cerr << "\nanyrig tokenize: " << tokens.status().message() << "\n";
+      return kExitInput;
+    }
+    anyrig::train::TokenClip c = MakeTokenClip(*s.codec, *clip, *tokens, e.file);
+    c.captions = e.captions;
+    file.clips.push_back(std::move(c));
+    const int width = 30, filled = static_cast<int>(width * index / selected.size());
+    std::cerr << "\r[" << std::string(filled, '#') << std::string(width - filled, ' ') << "] "
+              << index << "/" << selected.size() << " " << e.file.substr(0, 40)
+              << std::string(10, ' ') << std::flush;
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_save).count() > 20) {
+      const Status w = anyrig::train::WriteTokensFile(partial, file);
+      if (!w.ok()) std::cerr << "\nanyrig tokenize: progress not saved: " << w.message() << "\n";
+      last_save = now;
+    }
+  }
+  std::cerr << "\n";
+  const Status w = anyrig::train::WriteTokensFile(out, file);
+  if (!w.ok()) {
+    std::cerr << "anyrig tokenize: " << w.message() << "\n";
+    return kExitInput;
+  }
+  std::remove(partial.c_str());
+  std::cerr << "wrote " << out << ": " << file.clips.size() << " clips\n";
+  return 0;
+}
+
+// ---- detokenize
+
+const char kDetokenizeUsage[] =
+    "usage: anyrig detokenize TOKENS.h5 --rig R.bvh -o OUT.bvh [--clip NAME] [options]\n"
+    "  decodes tokens onto any rig (its own names, channel orders and End Sites)\n";
+
+int RunDetokenize(const std::vector<std::string>& args) {
+  const auto specs = With({{"--rig", "", "R.bvh", "target rig (motion optional) (required)"},
+                           {"-o", "-o", "OUT.bvh", "output BVH (required)"},
+                           {"--clip", "", "NAME", "which clip of the file (default: the only one)"},
+                           {"--fps", "", "F", "output frame rate (default: the source clip's)"}});
+  ParsedArgs p;
+  int code = 0;
+  if (!Parse(args, 1, specs, kDetokenizeUsage, &p, &code)) return code;
+  if (p.positional.size() != 1 || !p.Has("--rig") || !p.Has("-o")) {
+    std::cerr << "anyrig detokenize: needs TOKENS.h5, --rig and -o\n" << kDetokenizeUsage;
+    return kExitUsage;
+  }
+  auto file = anyrig::train::ReadTokensFile(p.positional[0]);
+  if (!file.ok()) {
+    std::cerr << "anyrig detokenize: " << file.status().message() << "\n";
+    return kExitInput;
+  }
+  if (file->clips.empty()) {
+    std::cerr << "anyrig detokenize: " << p.positional[0] << ": no clip in the file\n";
+    return kExitInput;
+  }
+  const anyrig::train::TokenClip* clip = nullptr;
+  if (p.Has("--clip")) {
+    for (const auto& c : file->clips) {
+      if (c.name == p.Get("--clip") || c.source == p.Get("--clip")) clip = &c;
+    }
+    if (clip == nullptr) {
+      std::cerr << "anyrig detokenize: " << p.positional[0] << ": no clip '" << p.Get("--clip")
+                << "'\n";
+      return kExitInput;
+    }
+  } else if (file->clips.size() == 1) {
+    clip = &file->clips[0];
+  } else {
+    std::cerr << "anyrig detokenize: " << p.positional[0] << " holds " << file->clips.size()
+              << " clips; pick one with --clip (e.g. " << file->clips[0].source << ")\n";
+    return kExitUsage;
+  }
+  Session s;
+  if (!Open(p, "anyrig detokenize", &s)) return kExitInput;
+  if (file->model_hash != s.codec->model_hash()) {
+    std::cerr << "anyrig detokenize: " << p.positional[0] << " was made by another model (hash "
+              << file->model_hash << ", this model " << s.codec->model_hash()
+              << "); decode it with the model that made it (--model)\n";
+    return kExitInput;
+  }
+  auto rig = s.codec->PrepareRig(p.Get("--rig"));
+  if (!rig.ok()) {
+    std::cerr << "anyrig detokenize: " << rig.status().message() << "\n";
+    return kExitInput;
+  }
+  double fps = clip->fps;
+  if (p.Has("--fps")) {
+    try {
+      fps = std::stod(p.Get("--fps"));
+    } catch (const std::exception&) {
+      fps = 0;
+    }
+    if (!(fps > 0 && fps <= 1000)) {
+      std::cerr << "anyrig detokenize: --fps needs a number in (0, 1000]\n";
+      return kExitUsage;
+    }
+  }
+  return WriteMotion("anyrig detokenize", p.Get("-o"), rig->source,
+                     s.codec->Detokenize(clip->tokens, *rig, fps, static_cast<int>(clip->model_frames)));
+}
+
+// ---- reconstruct and retarget
+
+int RunReconstruct(const std::vector<std::string>& args) {
+  const char usage[] =
+      "usage: anyrig reconstruct IN.bvh -o OUT.bvh [options]\n"
+      "  encodes, quantises and decodes a clip on its own rig (windows of 64 frames, blended)\n";
+  const auto specs = With({{"-o", "-o", "OUT.bvh", "output BVH (required)"}});
+  ParsedArgs p;
+  int code = 0;
+  if (!Parse(args, 1, specs, usage, &p, &code)) return code;
+  if (p.positional.size() != 1 || !p.Has("-o")) {
+    std::cerr << "anyrig reconstruct: needs IN.bvh and -o OUT.bvh\n" << usage;
+    return kExitUsage;
+  }
+  Session s;
+  if (!Open(p, "anyrig reconstruct", &s)) return kExitInput;
+  auto clip = s.codec->PrepareClip(p.positional[0]);
+  if (!clip.ok()) {
+    std::cerr << "anyrig reconstruct: " << clip.status().message() << "\n";
+    return kExitInput;
+  }
+  return WriteMotion("anyrig reconstruct", p.Get("-o"), clip->target.source,
+                     s.codec->Reconstruct(*clip));
+}
+
+int RunRetarget(const std::vector<std::string>& args) {
+  const char usage[] =
+      "usage: anyrig retarget SRC.bvh --rig TARGET.bvh -o OUT.bvh [options]\n"
+      "  motion of any rig onto any other (a human walk onto a fox, a fox trot onto a human)\n";
+  const auto specs = With({{"--rig", "", "TARGET.bvh", "target rig (motion optional) (required)"},
+                           {"-o", "-o", "OUT.bvh", "output BVH (required)"}});
+  ParsedArgs p;
+  int code = 0;
+  if (!Parse(args, 1, specs, usage, &p, &code)) return code;
+  if (p.positional.size() != 1 || !p.Has("--rig") || !p.Has("-o")) {
+    std::cerr << "anyrig retarget: needs SRC.bvh, --rig TARGET.bvh and -o OUT.bvh\n" << usage;
+    return kExitUsage;
+  }
+  Session s;
+  if (!Open(p, "anyrig retarget", &s)) return kExitInput;
+  auto clip = s.codec->PrepareClip(p.positional[0]);
+  if (!clip.ok()) {
+    std::cerr << "anyrig retarget: " << clip.status().message() << "\n";
+    return kExitInput;
+  }
+  auto rig = s.codec->PrepareRig(p.Get("--rig"));
+  if (!rig.ok()) {
+    std::cerr << "anyrig retarget: " << rig.status().message() << "\n";
+    return kExitInput;
+  }
+  return WriteMotion("anyrig retarget", p.Get("-o"), rig->source, s.codec->Retarget(*clip, *rig));
+}
+
+const anyrig::app::CommandRegistration kTokenize{"tokenize", "BVH -> motion tokens", RunTokenize};
+const anyrig::app::CommandRegistration kDetokenize{"detokenize", "tokens -> BVH", RunDetokenize};
+const anyrig::app::CommandRegistration kReconstruct{"reconstruct", "BVH -> tokens -> BVH",
+                                                    RunReconstruct};
+const anyrig::app::CommandRegistration kRetarget{"retarget", "motion onto another rig", RunRetarget};
+
+}  // namespace

@@ -1,0 +1,219 @@
+// `anyrig eval tokenizer`: reconstruction metrics on a manifest split, the rest-pose
+// baseline beside them, and the retargeting error on rig variants with known ground truth.
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "app/cli_args.h"
+#include "app/command.h"
+#include "skeleton/bvh.h"
+#include "skeleton/file_io.h"
+#include "skeleton/manifest.h"
+#include "text/sentence_encoder.h"
+#include "train/evaluation.h"
+#include "train/motion_codec.h"
+
+namespace {
+
+using anyrig::app::OptionSpec;
+using anyrig::train::ClipMetrics;
+
+constexpr int kExitInput = 1, kExitUsage = 2;
+
+struct Mean {
+  double jr = 0, rt = 0, jp = 0, jpl = 0, fs = 0, gp = 0, jp_cm = 0, rt_cm = 0, jpl_cm = 0;
+  int n = 0, n_cm = 0;
+  void Add(const ClipMetrics& m) {
+    jr += m.jr, rt += m.rt, jp += m.jp, jpl += m.jp_local, fs += m.fs, gp += m.gp, ++n;
+    if (m.jp_cm >= 0) jp_cm += m.jp_cm, rt_cm += m.rt_cm, jpl_cm += m.jp_local_cm, ++n_cm;
+  }
+};
+
+std::string F(double v, int digits = 3) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(digits) << v;
+  return o.str();
+}
+
+std::string Row(const std::string& name, const Mean& m) {
+  std::ostringstream o;
+  const double n = std::max(1, m.n);
+  o << "| " << name << " | " << m.n << " | " << F(m.jr / n, 4) << " | " << F(m.rt / n, 2) << " | "
+    << F(m.jp / n, 2) << " | " << (m.n_cm ? F(m.jp_cm / m.n_cm, 2) : "-") << " | "
+    << F(m.jpl / n, 2) << " | " << (m.n_cm ? F(m.jpl_cm / m.n_cm, 2) : "-") << " | "
+    << F(m.fs / n, 2) << " | " << F(m.gp / n, 2) << " |";
+  return o.str();
+}
+
+const std::vector<OptionSpec>& Options() {
+  static const std::vector<OptionSpec> specs = {
+      {"--split", "", "S", "manifest split: test, zeroshot or cross (default test)"},
+      {"--manifest", "", "FILE", "manifest (default " + anyrig::train::DefaultManifest() + ")"},
+      {"--model", "", "MODEL", "tokenizer model (default " + anyrig::train::DefaultTokenizerPath() + ")"},
+      {"--max-clips", "", "N", "evaluate at most N clips, evenly spread over the split (default all)"},
+      {"--retarget", "", "", "also the retargeting error on bone-length and inserted/renamed variants"},
+      {"--source", "", "S", "only clips of this manifest source (e.g. bandai-ds1)"},
+      {"--threads", "", "T", "LibTorch threads (default 2)"},
+      {"-o", "-o", "FILE", "also write the tables (Markdown) to FILE"},
+  };
+  return specs;
+}
+
+int RunEval(const std::vector<std::string>& args) {
+  const char usage[] =
+      "usage: anyrig eval tokenizer [--split test|zeroshot|cross] [options]\n"
+      "  JR (rad), RT, JP (world path), JPL (facing frame), FS, GP (% of rig height; cm where\n"
+      "  the unit is known)\n";
+  if (args.size() < 2 || args[1] == "--help" || args[1] == "-h") {
+    std::cout << usage << "\noptions:\n";
+    anyrig::app::PrintOptions(std::cout, Options());
+    return args.size() < 2 ? kExitUsage : 0;
+  }
+  if (args[1] != "tokenizer") {
+    std::cerr << "anyrig eval: unknown model '" << args[1] << "' (tokenizer)\n";
+    return kExitUsage;
+  }
+  auto p = anyrig::app::ParseArgs(args, 2, Options());
+  if (!p.ok()) {
+    std::cerr << "anyrig eval tokenizer: " << p.status().message() << "\n";
+    return kExitUsage;
+  }
+  if (p->help) {
+    std::cout << usage << "\noptions:\n";
+    anyrig::app::PrintOptions(std::cout, Options());
+    return 0;
+  }
+  int threads = 2, max_clips = 1 << 30;
+  try {
+    if (p->Has("--threads")) threads = std::stoi(p->Get("--threads"));
+    if (p->Has("--max-clips")) max_clips = std::stoi(p->Get("--max-clips"));
+  } catch (const std::exception&) {
+    threads = 0;
+  }
+  if (threads < 1 || max_clips < 1) {
+    std::cerr << "anyrig eval tokenizer: --threads and --max-clips need positive integers\n";
+    return kExitUsage;
+  }
+  anyrig::text::SetTorchThreads(threads);
+  const std::string split = p->Get("--split", "test");
+  const std::string manifest = p->Get("--manifest", anyrig::train::DefaultManifest());
+  auto entries = anyrig::ReadManifest(manifest);
+  if (!entries.ok()) {
+    std::cerr << "anyrig eval tokenizer: " << entries.status().message() << "\n";
+    return kExitInput;
+  }
+  std::vector<anyrig::ManifestEntry> selected;
+  for (const auto& e : *entries) {
+    if (e.split == split && (!p->Has("--source") || e.source == p->Get("--source"))) selected.push_back(e);
+  }
+  if (selected.empty()) {
+    std::cerr << "anyrig eval tokenizer: " << manifest << ": no clip in split '" << split << "'\n";
+    return kExitInput;
+  }
+  if (static_cast<int>(selected.size()) > max_clips) {
+    std::vector<anyrig::ManifestEntry> spread;
+    for (int i = 0; i < max_clips; ++i) spread.push_back(selected[i * selected.size() / max_clips]);
+    selected = spread;
+  }
+  auto encoder = anyrig::text::SentenceEncoder::Load(anyrig::text::DefaultWeightsPath());
+  if (!encoder.ok()) {
+    std::cerr << "anyrig eval tokenizer: " << encoder.status().message() << "\n";
+    return kExitInput;
+  }
+  const std::string model_path = p->Get("--model", anyrig::train::DefaultTokenizerPath());
+  auto codec = anyrig::train::MotionCodec::Load(model_path, encoder->get());
+  if (!codec.ok()) {
+    std::cerr << "anyrig eval tokenizer: " << codec.status().message() << "\n";
+    return kExitInput;
+  }
+  const std::string root = manifest.substr(0, manifest.rfind('/') + 1);
+  std::map<std::string, Mean> model_by_group, base_by_group;
+  Mean model_all, base_all;
+  double internal = 0, cross = 0;
+  int retargeted = 0;
+  size_t index = 0;
+  for (const auto& e : selected) {
+    ++index;
+    std::cerr << "\r" << index << "/" << selected.size() << " " << e.file.substr(0, 50)
+              << std::string(10, ' ') << std::flush;
+    auto clip = (*codec)->PrepareClip(root + e.file);
+    if (!clip.ok()) {
+      std::cerr << "\nanyrig eval tokenizer: " << clip.status().message() << "\n";
+      return kExitInput;
+    }
+    const std::string group = e.family == "human" ? e.source : e.species;
+    const ClipMetrics m = anyrig::train::EvaluateReconstruction(**codec, *clip);
+    const ClipMetrics b = anyrig::train::EvaluateRestPoseBaseline(*clip);
+    model_by_group[group].Add(m);
+    base_by_group[group].Add(b);
+    model_all.Add(m);
+    base_all.Add(b);
+    if (p->Has("--retarget")) {
+      auto bvh = anyrig::ReadBvhFile(root + e.file);
+      if (!bvh.ok()) continue;
+      const anyrig::train::RigVariant variants[2] = {
+          anyrig::train::MakeBoneLengthVariant(bvh->skeleton, bvh->motion, 1000 + index),
+          anyrig::train::MakeInsertRenameVariant(bvh->skeleton, bvh->motion)};
+      double errors[2] = {0, 0};
+      bool ok = true;
+      for (int k = 0; k < 2 && ok; ++k) {
+        auto rig = (*codec)->PrepareRig(variants[k].skeleton, variants[k].motion, e.file + " variant");
+        if (!rig.ok()) {
+          std::cerr << "\n" << rig.status().message() << " (skipped)\n";
+          ok = false;
+          break;
+        }
+        auto result = (*codec)->Retarget(*clip, *rig);
+        if (!result.ok()) {
+          ok = false;
+          break;
+        }
+        errors[k] = anyrig::train::RetargetError(variants[k].skeleton, variants[k].motion, *result,
+                                                 rig->canonical.height);
+      }
+      if (ok) {
+        internal += errors[0];
+        cross += errors[1];
+        ++retargeted;
+      }
+    }
+  }
+  std::cerr << "\n";
+  std::ostringstream out;
+  out << "model: " << model_path << " (hash " << (*codec)->model_hash() << "), split " << split
+      << ", " << model_all.n << " clips\n\n";
+  const std::string header =
+      "| group | clips | JR (rad) | RT (%h) | JP (%h) | JP (cm) | JPL (%h) | JPL (cm) | FS (%h/s) | GP (%h) |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n";
+  out << "reconstruction (tokens of all 6 layers, windows of " << (*codec)->model().config().data.window
+      << " frames blended):\n\n" << header;
+  for (const auto& [g, m] : model_by_group) out << Row(g, m) << "\n";
+  out << Row("**all**", model_all) << "\n\nrest-pose baseline (root on the true path, every other "
+      "joint at the reference pose):\n\n" << header;
+  for (const auto& [g, m] : base_by_group) out << Row(g, m) << "\n";
+  out << Row("**all**", base_all) << "\n";
+  if (retargeted > 0) {
+    out << "\nretargeting error (SAME: mean squared global position error / height^2 x 1000), "
+        << retargeted << " clips: internal (bone lengths x[0.8, 1.25]) " << F(internal / retargeted, 2)
+        << ", cross (a joint inserted in every limb bone, joints renamed) " << F(cross / retargeted, 2)
+        << "\n";
+  }
+  std::cout << out.str();
+  if (p->Has("-o")) {
+    const anyrig::Status s = anyrig::WriteFileAtomically(p->Get("-o"), out.str());
+    if (!s.ok()) {
+      std::cerr << "anyrig eval tokenizer: " << s.message() << "\n";
+      return kExitInput;
+    }
+  }
+  return 0;
+}
+
+const anyrig::app::CommandRegistration kEval{"eval", "tokenizer metrics", RunEval};
+
+}  // namespace

@@ -1,0 +1,396 @@
+#include "train/corpus.h"
+
+#include <dirent.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "skeleton/bvh.h"
+#include "skeleton/describer.h"
+#include "skeleton/feature_path.h"
+#include "skeleton/kinematics.h"
+#include "skeleton/resample.h"
+#include "text/sentence_encoder.h"
+#include "tokenizer/hdf5_io.h"
+
+namespace anyrig::train {
+namespace {
+
+constexpr int kCacheVersion = 1;
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string out;
+  for (size_t i = 0; i < v.size(); ++i) out += (i ? "\n" : "") + v[i];
+  return out;
+}
+
+std::vector<std::string> Split(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  std::istringstream in(s);
+  while (std::getline(in, cur)) out.push_back(cur);
+  return out;
+}
+
+std::string RigKey(const Skeleton& s) {
+  std::ostringstream out;
+  for (int j = 0; j < s.num_joints(); ++j) {
+    out << s.names[j] << ':' << s.parents[j];
+    if (j > 0) {
+      for (int a = 0; a < 3; ++a) out << ',' << std::lround(s.offsets[j][a] * 1000.0);
+    }
+    out << ';';
+  }
+  const std::string text = out.str();
+  return tokenizer::HexDigest(text.data(), text.size());
+}
+
+std::string Dirname(const std::string& path) {
+  const size_t slash = path.rfind('/');
+  return slash == std::string::npos ? "." : path.substr(0, slash);
+}
+
+long long FileSize(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0 ? static_cast<long long>(st.st_size) : -1;
+}
+
+struct Selected {
+  std::string path, file, species, family, split, skeleton;
+  std::vector<std::string> captions;
+};
+
+Result<std::vector<Selected>> SelectClips(const CorpusOptions& o) {
+  std::vector<Selected> out;
+  if (!o.manifest.empty()) {
+    auto entries = ReadManifest(o.manifest);
+    if (!entries.ok()) return entries.status();
+    const std::string root = Dirname(o.manifest);
+    for (const ManifestEntry& e : *entries) {
+      if (std::find(o.splits.begin(), o.splits.end(), e.split) == o.splits.end()) continue;
+      out.push_back({root + "/" + e.file, e.file, e.species, e.family, e.split, e.skeleton,
+                     e.captions});
+    }
+    if (out.empty()) {
+      return Status::Error(o.manifest + ": no clip in split(s) " + Join(o.splits));
+    }
+  } else {
+    DIR* dir = opendir(o.folder.c_str());
+    if (dir == nullptr) return Status::Error(o.folder + ": not a readable folder");
+    std::vector<std::string> names;
+    while (dirent* d = readdir(dir)) {
+      const std::string n = d->d_name;
+      if (n.size() > 4 && n.substr(n.size() - 4) == ".bvh") names.push_back(n);
+    }
+    closedir(dir);
+    std::sort(names.begin(), names.end());
+    for (const std::string& n : names) {
+      out.push_back({o.folder + "/" + n, n, "unknown", "unknown", "train", "", {}});
+    }
+    if (out.empty()) return Status::Error(o.folder + ": no .bvh file in the folder");
+  }
+  return out;
+}
+
+std::string CacheKey(const std::vector<Selected>& clips, const tokenizer::DataConfig& d) {
+  std::ostringstream out;
+  out.precision(17);
+  out << "v" << kCacheVersion << " fps " << d.fps << " ch " << d.contact_height << " cs "
+      << d.contact_speed << " min " << d.min_frames << "\n";
+  for (const Selected& c : clips) {
+    out << c.file << '|' << c.split << '|' << c.species << '|' << c.family << '|' << c.skeleton
+        << '|' << FileSize(c.path) << '|' << Join(c.captions) << "\n";
+  }
+  const std::string s = out.str();
+  return tokenizer::HexDigest(s.data(), s.size());
+}
+
+Status WriteCache(const std::string& path, const std::string& key, const Corpus& corpus) {
+  auto writer = tokenizer::Hdf5Writer::Create(path);
+  if (!writer.ok()) return writer.status();
+  tokenizer::Hdf5Writer& w = **writer;
+  Status s = w.WriteString("", "format", "anyrig-corpus-cache");
+  if (s.ok()) s = w.WriteInt("", "format_version", kCacheVersion);
+  if (s.ok()) s = w.WriteString("", "key", key);
+  for (size_t i = 0; i < corpus.rigs.size() && s.ok(); ++i) {
+    const CorpusRig& r = corpus.rigs[i];
+    const std::string g = "rigs/" + std::to_string(i);
+    const int J = r.skeleton.num_joints();
+    std::vector<int> parents(r.skeleton.parents.begin(), r.skeleton.parents.end());
+    std::vector<double> offsets;
+    std::vector<uint8_t> animated;
+    for (int j = 0; j < J; ++j) {
+      for (int a = 0; a < 3; ++a) offsets.push_back(r.skeleton.offsets[j][a]);
+      animated.push_back(r.animated[j] ? 1 : 0);
+    }
+    s = w.WriteTensor(g + "/parents", torch::tensor(parents, torch::kInt));
+    if (s.ok()) s = w.WriteTensor(g + "/offsets", torch::tensor(offsets, torch::kDouble).view({J, 3}));
+    if (s.ok()) s = w.WriteTensor(g + "/animated", torch::tensor(std::vector<int>(animated.begin(), animated.end()), torch::kInt));
+    if (s.ok()) {
+      s = w.WriteTensor(g + "/text", torch::from_blob(const_cast<float*>(r.text.data()),
+                                                      {J, static_cast<int64_t>(r.text.size() / J)}));
+    }
+    if (s.ok()) s = w.WriteString(g, "key", r.key);
+    if (s.ok()) s = w.WriteString(g, "name", r.name);
+    if (s.ok()) s = w.WriteString(g, "species", r.species);
+    if (s.ok()) s = w.WriteString(g, "family", r.family);
+    if (s.ok()) s = w.WriteString(g, "names", Join(r.skeleton.names));
+    if (s.ok()) s = w.WriteString(g, "descriptions", Join(r.descriptions));
+    if (s.ok()) s = w.WriteDouble(g, "height", r.height);
+    if (s.ok()) s = w.WriteDouble(g, "cm_per_unit", r.cm_per_unit.value_or(-1.0));
+  }
+  for (size_t i = 0; i < corpus.clips.size() && s.ok(); ++i) {
+    const CorpusClip& c = corpus.clips[i];
+    const std::string g = "clips/" + std::to_string(i);
+    s = w.WriteTensor(g + "/features", c.features);
+    if (s.ok()) s = w.WriteString(g, "file", c.file);
+    if (s.ok()) s = w.WriteString(g, "species", c.species);
+    if (s.ok()) s = w.WriteString(g, "family", c.family);
+    if (s.ok()) s = w.WriteString(g, "split", c.split);
+    if (s.ok()) s = w.WriteString(g, "captions", Join(c.captions));
+    if (s.ok()) s = w.WriteInt(g, "rig", c.rig);
+    if (s.ok()) s = w.WriteDouble(g, "source_fps", c.source_fps);
+  }
+  if (s.ok()) s = w.WriteString("", "skipped", Join(corpus.skipped));
+  if (!s.ok()) return s;
+  return w.Commit();
+}
+
+// The cached corpus, or an error (missing, other key, damaged): then it is rebuilt.
+Result<Corpus> ReadCache(const std::string& path, const std::string& key) {
+  auto reader = tokenizer::Hdf5Reader::Open(path);
+  if (!reader.ok()) return reader.status();
+  const tokenizer::Hdf5Reader& r = **reader;
+  auto k = r.ReadString("", "key");
+  if (!k.ok() || *k != key) return Status::Error(path + ": cache of other data");
+  Corpus corpus;
+  for (size_t i = 0;; ++i) {
+    const std::string g = "rigs/" + std::to_string(i);
+    if (!r.HasObject(g)) break;
+    CorpusRig rig;
+    auto parents = r.ReadTensor(g + "/parents");
+    auto offsets = r.ReadTensor(g + "/offsets");
+    auto animated = r.ReadTensor(g + "/animated");
+    auto text = r.ReadTensor(g + "/text");
+    auto names = r.ReadString(g, "names");
+    auto desc = r.ReadString(g, "descriptions");
+    if (!parents.ok() || !offsets.ok() || !animated.ok() || !text.ok() || !names.ok() || !desc.ok()) {
+      return Status::Error(path + ": damaged rig " + std::to_string(i));
+    }
+    rig.key = r.ReadString(g, "key").value();
+    rig.name = r.ReadString(g, "name").value();
+    rig.species = r.ReadString(g, "species").value();
+    rig.family = r.ReadString(g, "family").value();
+    rig.height = r.ReadDouble(g, "height").value();
+    const double cm = r.ReadDouble(g, "cm_per_unit").value();
+    if (cm > 0) rig.cm_per_unit = cm;
+    rig.skeleton.names = Split(*names);
+    rig.descriptions = Split(*desc);
+    const int J = static_cast<int>(parents->size(0));
+    for (int j = 0; j < J; ++j) {
+      rig.skeleton.parents.push_back(parents->index({j}).item<int>());
+      const torch::Tensor o = offsets->index({j});
+      rig.skeleton.offsets.emplace_back(o[0].item<double>(), o[1].item<double>(), o[2].item<double>());
+      rig.animated.push_back(animated->index({j}).item<int>() != 0);
+      std::vector<Channel> ch;
+      if (rig.animated[j] || j == 0) ch = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
+      ch.insert(ch.end(), {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation});
+      rig.skeleton.channels.push_back(ch);
+    }
+    const torch::Tensor t = text->contiguous();
+    rig.text.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+    if (static_cast<int>(rig.skeleton.names.size()) != J || static_cast<int>(rig.descriptions.size()) != J) {
+      return Status::Error(path + ": damaged rig " + std::to_string(i));
+    }
+    corpus.rigs.push_back(std::move(rig));
+  }
+  for (size_t i = 0;; ++i) {
+    const std::string g = "clips/" + std::to_string(i);
+    if (!r.HasObject(g)) break;
+    CorpusClip c;
+    auto f = r.ReadTensor(g + "/features");
+    if (!f.ok()) return f.status();
+    c.features = *f;
+    c.file = r.ReadString(g, "file").value();
+    c.species = r.ReadString(g, "species").value();
+    c.family = r.ReadString(g, "family").value();
+    c.split = r.ReadString(g, "split").value();
+    c.captions = Split(r.ReadString(g, "captions").value());
+    c.rig = static_cast<int>(r.ReadInt(g, "rig").value());
+    c.source_fps = r.ReadDouble(g, "source_fps").value();
+    if (c.rig < 0 || c.rig >= static_cast<int>(corpus.rigs.size())) {
+      return Status::Error(path + ": damaged clip " + std::to_string(i));
+    }
+    corpus.clips.push_back(std::move(c));
+  }
+  auto skipped = r.ReadString("", "skipped");
+  if (skipped.ok()) corpus.skipped = Split(*skipped);
+  if (corpus.clips.empty()) return Status::Error(path + ": empty cache");
+  return corpus;
+}
+
+}  // namespace
+
+std::string DefaultProfilesDir() { return std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs"; }
+std::string DefaultManifest() { return std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl"; }
+
+RigProfile ChooseRigProfile(const std::vector<RigProfile>& profiles, const Skeleton& skeleton,
+                            const std::string& name) {
+  if (!name.empty()) {
+    const RigProfile* p = FindRigProfileByName(profiles, name);
+    if (p != nullptr && p->Matches(skeleton)) return *p;
+  }
+  const RigProfile* p = FindRigProfile(profiles, skeleton);
+  return p != nullptr ? *p : DefaultRigProfile();
+}
+
+Result<CorpusRig> PrepareRig(const CanonicalRig& canonical, const std::string& name,
+                             const std::string& family, text::SentenceEncoder* encoder) {
+  CorpusRig rig;
+  rig.skeleton = canonical.skeleton;
+  rig.key = RigKey(rig.skeleton);
+  rig.name = name;
+  rig.family = family;
+  rig.height = canonical.height;
+  rig.cm_per_unit = canonical.cm_per_unit;
+  const int J = rig.skeleton.num_joints();
+  rig.animated.assign(J, false);
+  for (int j = 1; j < J; ++j) rig.animated[j] = rig.skeleton.HasPositionChannels(j);
+  const WorldMotion rest = RestPoseWorld(rig.skeleton);
+  auto descriptions = DescribeJoints(rig.skeleton, rest.positions, rest.end_sites);
+  if (!descriptions.ok()) return descriptions.status().WithPrefix(name + ": joint descriptions");
+  for (const JointDescription& d : *descriptions) rig.descriptions.push_back(d.text);
+  if (encoder == nullptr) return Status::Error("no sentence encoder for the joint descriptions");
+  auto text = encoder->Embed(rig.descriptions);
+  if (!text.ok()) return text.status().WithPrefix(name + ": embedding joint descriptions");
+  rig.text = std::move(text).value();
+  return rig;
+}
+
+Result<tokenizer::RigTensors> MakeRigTensors(const CorpusRig& rig, const FeatureStats& stats,
+                                             int text_dim) {
+  const StaticFeatures s = ComputeStaticFeatures(rig.skeleton);
+  auto input = NormalizedStaticInput(stats, s);
+  if (!input.ok()) return input.status();
+  std::vector<double> offsets;
+  for (const Eigen::Vector3d& o : rig.skeleton.offsets) offsets.insert(offsets.end(), {o.x(), o.y(), o.z()});
+  if (rig.text.size() != static_cast<size_t>(rig.skeleton.num_joints()) * text_dim) {
+    return Status::Error(rig.name + ": joint embeddings of size " + std::to_string(rig.text.size()) +
+                         ", expected " + std::to_string(rig.skeleton.num_joints() * text_dim));
+  }
+  return tokenizer::MakeRigTensors(rig.skeleton.parents, offsets, rig.animated, s.edge_source,
+                                   s.edge_target, s.edge_features, *input, rig.text, text_dim);
+}
+
+Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataConfig& data,
+                          text::SentenceEncoder* encoder) {
+  auto selected = SelectClips(options);
+  if (!selected.ok()) return selected.status();
+  const std::string key = CacheKey(*selected, data);
+  if (!options.cache.empty()) {
+    auto cached = ReadCache(options.cache, key);
+    if (cached.ok()) {
+      if (options.verbose) {
+        std::cerr << "corpus: " << cached->clips.size() << " clips, " << cached->rigs.size()
+                  << " rigs from the cache " << options.cache << "\n";
+      }
+      return cached;
+    }
+  }
+  auto profiles = LoadRigProfiles(options.profiles_dir.empty() ? DefaultProfilesDir()
+                                                               : options.profiles_dir);
+  if (!profiles.ok()) return profiles.status();
+  FeatureOptions feature_options;
+  feature_options.contact_height = data.contact_height;
+  feature_options.contact_speed = data.contact_speed;
+  Corpus corpus;
+  std::map<std::string, int> rig_index;
+  size_t done = 0;
+  for (const Selected& c : *selected) {
+    ++done;
+    if (options.verbose && (done % 50 == 0 || done == selected->size())) {
+      std::cerr << "\rcorpus: " << done << "/" << selected->size() << " clips" << std::flush;
+    }
+    auto bvh = ReadBvhFile(c.path);
+    if (!bvh.ok()) return bvh.status();
+    if (bvh->motion.num_frames < 2) {
+      corpus.skipped.push_back(c.file + ": fewer than 2 frames");
+      continue;
+    }
+    auto resampled = ResampleMotion(bvh->motion, data.fps);
+    if (!resampled.ok()) return resampled.status().WithPrefix(c.path);
+    if (resampled->num_frames < data.min_frames) {
+      corpus.skipped.push_back(c.file + ": " + std::to_string(resampled->num_frames) +
+                               " frames at the model fps, under data.min_frames");
+      continue;
+    }
+    const RigProfile profile = ChooseRigProfile(*profiles, bvh->skeleton, c.skeleton);
+    auto clip = EncodeClip(bvh->skeleton, *resampled, profile, c.path, feature_options);
+    if (!clip.ok()) return clip.status();
+    const std::string rkey = RigKey(clip->rig.skeleton);
+    auto found = rig_index.find(rkey);
+    int ri;
+    if (found == rig_index.end()) {
+      auto rig = PrepareRig(clip->rig, c.skeleton.empty() ? profile.name : c.skeleton, c.family,
+                            encoder);
+      if (!rig.ok()) return rig.status();
+      rig->species = c.species;
+      ri = static_cast<int>(corpus.rigs.size());
+      rig_index[rkey] = ri;
+      corpus.rigs.push_back(std::move(rig).value());
+    } else {
+      ri = found->second;
+    }
+    CorpusRig& rig = corpus.rigs[ri];
+    for (int j = 1; j < rig.skeleton.num_joints(); ++j) {
+      if (clip->rig.skeleton.HasPositionChannels(j)) rig.animated[j] = true;
+    }
+    const DynamicFeatures& f = clip->features;
+    std::vector<float> values(f.values.begin(), f.values.end());
+    CorpusClip out;
+    out.file = c.file;
+    out.species = c.species;
+    out.family = c.family;
+    out.split = c.split;
+    out.captions = c.captions;
+    out.rig = ri;
+    out.source_fps = bvh->motion.fps;
+    out.features = torch::tensor(values).view({f.num_frames, f.num_joints, kDynamicFeatureDim});
+    corpus.clips.push_back(std::move(out));
+  }
+  if (options.verbose) std::cerr << "\n";
+  if (corpus.clips.empty()) return Status::Error("no usable clip (all too short or empty)");
+  if (!options.cache.empty()) {
+    Status s = WriteCache(options.cache, key, corpus);
+    if (!s.ok()) std::cerr << "corpus: cache not written: " << s.message() << "\n";
+  }
+  return corpus;
+}
+
+Result<FeatureStats> ComputeCorpusStats(const Corpus& corpus, const std::vector<int>& clip_indices) {
+  FeatureStatsAccumulator acc;
+  std::vector<bool> rig_added(corpus.rigs.size(), false);
+  for (int i : clip_indices) {
+    const CorpusClip& c = corpus.clips.at(i);
+    const CorpusRig& rig = corpus.rigs[c.rig];
+    DynamicFeatures f;
+    const torch::Tensor t = c.features.contiguous();
+    f.Reset(static_cast<int>(t.size(0)), static_cast<int>(t.size(1)), kDynamicFeatureDim, 20.0);
+    const float* p = t.data_ptr<float>();
+    std::copy(p, p + t.numel(), f.values.begin());
+    // t counts where this clip's rig carries it (zero in clips that do not move it)
+    Status s = acc.AddClip(f, rig.animated);
+    if (!s.ok()) return s.WithPrefix(c.file);
+    if (!rig_added[c.rig]) {
+      acc.AddRig(ComputeStaticFeatures(rig.skeleton));
+      rig_added[c.rig] = true;
+    }
+  }
+  return acc.Finish();
+}
+
+}  // namespace anyrig::train

@@ -1,0 +1,92 @@
+// Training data (DESIGN.md section 8): clips of a manifest (or a folder of BVH files) brought
+// to canonical form at the model's fps, their F_m as float tensors, grouped by rig, with each
+// rig's static features and joint-description embeddings; an HDF5 cache so a run starts in
+// seconds; and the rig preparation that the CLI shares for a user's own BVH file.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "skeleton/canonical.h"
+#include "skeleton/feature_stats.h"
+#include "skeleton/features.h"
+#include "skeleton/manifest.h"
+#include "skeleton/rig_profile.h"
+#include "skeleton/status.h"
+#include "tokenizer/config.h"
+#include "tokenizer/rig_tensors.h"
+
+namespace anyrig::text {
+class SentenceEncoder;
+}
+
+namespace anyrig::train {
+
+// One canonical rig: what the network needs besides the motion.
+struct CorpusRig {
+  std::string key;       // digest of names, parents and offsets (clips of one rig share it)
+  std::string name;      // manifest skeleton or profile name
+  std::string species, family;
+  Skeleton skeleton;     // canonical (height 1, Y up, facing +Z, reference pose = rest)
+  std::vector<bool> animated;  // [J] t carried (union over the rig's clips)
+  std::vector<std::string> descriptions;  // [J] describer sentences
+  std::vector<float> text;                // [J * 512] their embeddings (X_t)
+  double height = 1;                      // source units
+  std::optional<double> cm_per_unit;
+  bool human() const { return family == "human"; }
+};
+
+struct CorpusClip {
+  std::string file;  // as in the manifest (relative to its folder) or the path
+  std::string species, family, split;
+  std::vector<std::string> captions;
+  int rig = -1;      // index into Corpus::rigs
+  double source_fps = 0;
+  torch::Tensor features;  // [T, J, 26] float32, raw (not normalised)
+  int frames() const { return static_cast<int>(features.size(0)); }
+};
+
+struct Corpus {
+  std::vector<CorpusRig> rigs;
+  std::vector<CorpusClip> clips;
+  std::vector<std::string> skipped;  // "file: why" for clips left out (too short, ...)
+};
+
+struct CorpusOptions {
+  std::string manifest;        // manifest.jsonl, or
+  std::string folder;          // a folder of BVH files (species = family = "unknown")
+  std::vector<std::string> splits = {"train"};  // manifest splits to take
+  std::string profiles_dir;    // rig profiles (configs/rigs)
+  std::string cache;           // HDF5 cache path; empty: no cache
+  bool verbose = true;         // progress on stderr
+};
+
+// Reads, canonicalises and featurises every selected clip; embeds each rig's descriptions.
+// With a cache whose key (selected entries, data config, format) matches, reads it instead.
+Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataConfig& data,
+                          text::SentenceEncoder* encoder);
+
+// A canonical rig ready for the network, from a canonical rig of skeleton/canonical.h.
+Result<CorpusRig> PrepareRig(const CanonicalRig& rig, const std::string& name,
+                             const std::string& family, text::SentenceEncoder* encoder);
+
+// Static tensors of `rig` for the network, normalised with `stats`.
+Result<tokenizer::RigTensors> MakeRigTensors(const CorpusRig& rig, const FeatureStats& stats,
+                                             int text_dim);
+
+// Feature statistics of the clips in `clip_indices` (and their rigs).
+Result<FeatureStats> ComputeCorpusStats(const Corpus& corpus, const std::vector<int>& clip_indices);
+
+// Rig profile for a skeleton: by `name` when given and found, else by structure, else default.
+RigProfile ChooseRigProfile(const std::vector<RigProfile>& profiles, const Skeleton& skeleton,
+                            const std::string& name = "");
+
+// <source>/configs/rigs, <source>/../shared/data/manifest.jsonl
+std::string DefaultProfilesDir();
+std::string DefaultManifest();
+
+}  // namespace anyrig::train

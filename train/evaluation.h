@@ -1,0 +1,56 @@
+// Tokenizer metrics (DESIGN.md section 8), per clip then averaged:
+//   JR  mean geodesic angle (rad) of local rotations over joints that have children
+//   RT  root XZ trajectory error
+//   JP  mean joint position error (world, the window path integrated from the clip's start)
+//   JPL the same in each frame's facing frame (root on the ground, heading removed): the pose
+//       error without the drift of the integrated path
+//   FS  foot skating: horizontal speed of the reconstruction where the source is in contact
+//   GP  ground penetration: depth of the lowest joint under the ground, per frame
+// Lengths are in % of the rig height, and in cm where the rig's unit is known. Retargeting
+// error as SAME: mean squared global position error / height^2 x 1000 on rig variants with
+// known ground truth.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "skeleton/skeleton.h"
+#include "skeleton/status.h"
+#include "train/motion_codec.h"
+
+namespace anyrig::train {
+
+struct ClipMetrics {
+  double jr = 0, rt = 0, jp = 0, fs = 0, gp = 0;  // rad, then % height (FS: % height per s)
+  double jp_local = 0;                            // % height
+  double jp_cm = -1, rt_cm = -1, jp_local_cm = -1;  // -1 where the unit is unknown
+  int frames = 0;
+};
+
+// Reconstruction of one prepared clip compared with its canonical ground truth.
+ClipMetrics EvaluateReconstruction(const MotionCodec& codec, const PreparedClip& clip);
+// The same metrics for the rest-pose baseline: every joint at its reference pose, the root
+// on the true trajectory (what a model that learned nothing but the root would score).
+ClipMetrics EvaluateRestPoseBaseline(const PreparedClip& clip);
+// Metrics between two canonical motions of one canonical rig.
+ClipMetrics CompareCanonical(const Skeleton& canonical, const Motion& truth, const Motion& test,
+                             const std::vector<double>& contact,  // [T*J] of the truth
+                             double height_cm);
+
+// Rig variants with known ground truth (the source motion replayed on the variant):
+//   internal: every bone length scaled by a seeded factor in [0.8, 1.25] (mirror pairs alike);
+//   cross:    a joint inserted in the middle of every limb bone and every joint renamed to
+//             another naming convention (Left/Right prefixes).
+struct RigVariant {
+  Skeleton skeleton;
+  Motion motion;  // the ground truth
+};
+RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion, uint64_t seed);
+RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motion);
+
+// SAME's retargeting error of `result` against `truth` (same skeleton): mean over joints and
+// frames of |p - p*|^2 / height^2 x 1000, with both paths starting at the truth's start.
+double RetargetError(const Skeleton& skeleton, const Motion& truth, const Motion& result,
+                     double height);
+
+}  // namespace anyrig::train

@@ -1,0 +1,284 @@
+#include "train/motion_codec.h"
+
+#include <algorithm>
+#include <cstdlib>
+
+#include "skeleton/bvh.h"
+#include "skeleton/resample.h"
+#include "text/sentence_encoder.h"
+
+namespace anyrig::train {
+
+using torch::indexing::Slice;
+
+std::string DefaultTokenizerPath() {
+  if (const char* env = std::getenv("ANYRIG_TOKENIZER"); env != nullptr && *env != '\0') return env;
+  return std::string(ANYRIG_SOURCE_DIR) + "/models/tokenizer.h5";
+}
+
+Result<std::unique_ptr<MotionCodec>> MotionCodec::Load(const std::string& model_path,
+                                                       text::SentenceEncoder* encoder,
+                                                       const std::string& profiles_dir) {
+  auto model = tokenizer::LoadTokenizerModel(model_path);
+  if (!model.ok()) return model.status();
+  auto profiles = LoadRigProfiles(profiles_dir.empty() ? DefaultProfilesDir() : profiles_dir);
+  if (!profiles.ok()) return profiles.status();
+  (*model)->network->eval();
+  return std::make_unique<MotionCodec>(std::move(model).value(), encoder, std::move(profiles).value());
+}
+
+MotionCodec::MotionCodec(std::unique_ptr<tokenizer::TokenizerModel> model,
+                         text::SentenceEncoder* encoder, std::vector<RigProfile> profiles)
+    : model_(std::move(model)), encoder_(encoder), profiles_(std::move(profiles)) {
+  model_hash_ = model_->Hash();
+}
+
+Result<PreparedRig> MotionCodec::PrepareRig(const std::string& bvh_path) const {
+  auto bvh = ReadBvhFile(bvh_path);
+  if (!bvh.ok()) return bvh.status();
+  return PrepareRig(bvh->skeleton, bvh->motion, bvh_path);
+}
+
+Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Motion& motion,
+                                            const std::string& name) const {
+  const RigProfile profile = ChooseRigProfile(profiles_, skeleton);
+  auto canonical = MakeCanonicalRig(skeleton, motion, profile);
+  if (!canonical.ok()) return canonical.status().WithPrefix(name + ": canonical form");
+  PreparedRig out;
+  out.name = name;
+  out.source = skeleton;
+  out.canonical = std::move(canonical).value();
+  out.ground_level = EstimateGroundLevel(out.canonical, motion);
+  auto rig = train::PrepareRig(out.canonical, name, "", encoder_);
+  if (!rig.ok()) return rig.status();
+  out.rig = std::move(rig).value();
+  auto tensors = MakeRigTensors(out.rig, model_->stats(), model_->config().model.text_dim);
+  if (!tensors.ok()) return tensors.status().WithPrefix(name);
+  out.tensors = std::move(tensors).value();
+  out.hash = out.rig.key;
+  return out;
+}
+
+Result<PreparedClip> MotionCodec::PrepareClip(const std::string& bvh_path) const {
+  auto bvh = ReadBvhFile(bvh_path);
+  if (!bvh.ok()) return bvh.status();
+  return PrepareClip(bvh->skeleton, bvh->motion, bvh_path);
+}
+
+Result<PreparedClip> MotionCodec::PrepareClip(const Skeleton& skeleton, const Motion& motion,
+                                              const std::string& name) const {
+  if (motion.num_frames < 2) {
+    return Status::Error(name + ": " + std::to_string(motion.num_frames) +
+                         " frame(s) of motion; the tokenizer needs at least 2");
+  }
+  const tokenizer::DataConfig& data = model_->config().data;
+  auto resampled = ResampleMotion(motion, data.fps);
+  if (!resampled.ok()) return resampled.status().WithPrefix(name);
+  FeatureOptions options;
+  options.contact_height = data.contact_height;
+  options.contact_speed = data.contact_speed;
+  const RigProfile profile = ChooseRigProfile(profiles_, skeleton);
+  auto features = EncodeClip(skeleton, *resampled, profile, name, options);
+  if (!features.ok()) return features.status();
+  PreparedClip clip;
+  clip.source_motion = motion;
+  clip.source_fps = motion.fps;
+  clip.features = std::move(features).value();
+  PreparedRig& t = clip.target;
+  t.name = name;
+  t.source = skeleton;
+  t.canonical = clip.features.rig;
+  t.ground_level = clip.features.ground_level;
+  auto rig = train::PrepareRig(t.canonical, name, "", encoder_);
+  if (!rig.ok()) return rig.status();
+  t.rig = std::move(rig).value();
+  auto tensors = MakeRigTensors(t.rig, model_->stats(), model_->config().model.text_dim);
+  if (!tensors.ok()) return tensors.status().WithPrefix(name);
+  t.tensors = std::move(tensors).value();
+  t.hash = t.rig.key;
+  return clip;
+}
+
+std::vector<std::pair<int, int>> MotionCodec::Windows(int frames) const {
+  const int window = model_->config().data.window;
+  const int overlap = model_->config().data.overlap;
+  std::vector<std::pair<int, int>> out;
+  if (frames <= window) return {{0, frames}};
+  const int stride = window - overlap;
+  int start = 0;
+  for (; start + window < frames; start += stride) out.push_back({start, window});
+  out.push_back({frames - window, window});
+  return out;
+}
+
+torch::Tensor MotionCodec::PaddedInput(const PreparedClip& clip, int* padded_frames) const {
+  const DynamicFeatures& f = clip.features.features;
+  const int ds = model_->config().bottleneck.downsample;
+  const int T = f.num_frames, padded = (T + ds - 1) / ds * ds;
+  std::vector<float> values(f.values.begin(), f.values.end());
+  torch::Tensor raw = torch::tensor(values).view({T, f.num_joints, kDynamicFeatureDim});
+  if (padded > T) {  // hold the last frame
+    raw = torch::cat({raw, raw.narrow(0, T - 1, 1).expand({padded - T, f.num_joints, kDynamicFeatureDim})});
+  }
+  *padded_frames = padded;
+  return model_->NormalizeInput(raw.unsqueeze(0), clip.target.tensors);  // [1, Tp, J, 26]
+}
+
+torch::Tensor MotionCodec::Blend(const std::vector<torch::Tensor>& outputs,
+                                 const std::vector<std::pair<int, int>>& windows, int frames) const {
+  const int64_t J = outputs[0].size(1), D = outputs[0].size(2);
+  torch::Tensor sum = torch::zeros({frames, J, D});
+  torch::Tensor weight = torch::zeros({frames, 1, 1});
+  for (size_t k = 0; k < windows.size(); ++k) {
+    const auto [s, len] = windows[k];
+    const int e = s + len;
+    std::vector<float> w(len, 1.0f);
+    if (k > 0) {
+      const int prev_end = windows[k - 1].first + windows[k - 1].second;
+      for (int f = s; f < std::min(prev_end, e); ++f) {
+        w[f - s] = std::min(w[f - s], static_cast<float>(f - s + 1) / (prev_end - s + 1));
+      }
+    }
+    if (k + 1 < windows.size()) {
+      const int next = windows[k + 1].first;
+      for (int f = std::max(next, s); f < e; ++f) {
+        w[f - s] = std::min(w[f - s], static_cast<float>(e - f) / (e - next + 1));
+      }
+    }
+    const torch::Tensor wt = torch::tensor(w).view({len, 1, 1});
+    sum.narrow(0, s, len).add_(outputs[k] * wt);
+    weight.narrow(0, s, len).add_(wt);
+  }
+  return sum / weight;
+}
+
+Result<torch::Tensor> MotionCodec::Tokenize(const PreparedClip& clip) const {
+  if (model_->config().bottleneck.kind != "rvq") {
+    return Status::Error("this model has a VAE bottleneck: it makes no tokens");
+  }
+  torch::NoGradGuard no_grad;
+  int frames = 0;
+  const torch::Tensor input = PaddedInput(clip, &frames);
+  const int ds = model_->config().bottleneck.downsample;
+  const auto windows = Windows(frames);
+  const int Q = model_->config().bottleneck.layers;
+  torch::Tensor tokens = torch::zeros({frames / ds, Q}, torch::kInt);
+  for (size_t k = 0; k < windows.size(); ++k) {
+    const auto [s, len] = windows[k];
+    const auto mid = [&](size_t a) {  // ownership boundary between windows a and a + 1
+      const int m = (windows[a + 1].first + windows[a].first + windows[a].second) / 2;
+      return m / ds * ds;
+    };
+    const int own_start = k == 0 ? 0 : mid(k - 1);
+    const int own_end = k + 1 == windows.size() ? frames : mid(k);
+    tokenizer::EncodeResult enc =
+        model_->network->Encode(input.narrow(1, s, len), clip.target.tensors);
+    const int64_t n = enc.latent.size(1);
+    auto q = model_->network->quantizer()->forward(enc.latent.reshape({n, -1}), Q, false);
+    const torch::Tensor ids = q.ids.to(torch::kInt);  // [n, Q]
+    const int a = (own_start - s) / ds, b = (own_end - s) / ds;
+    tokens.narrow(0, own_start / ds, b - a).copy_(ids.narrow(0, a, b - a));
+  }
+  return tokens;
+}
+
+Result<torch::Tensor> MotionCodec::DecodeTokens(const torch::Tensor& tokens,
+                                                const PreparedRig& target) const {
+  if (model_->config().bottleneck.kind != "rvq") {
+    return Status::Error("this model has a VAE bottleneck: it reads no tokens");
+  }
+  const int Q = model_->config().bottleneck.layers, K = model_->config().bottleneck.codebook_size;
+  if (tokens.dim() != 2 || tokens.size(1) != Q || tokens.size(0) < 1) {
+    return Status::Error("tokens: expected [N >= 1, " + std::to_string(Q) + "], got " +
+                         std::to_string(tokens.dim()) + "-D");
+  }
+  const int64_t lo = tokens.min().item<int64_t>(), hi = tokens.max().item<int64_t>();
+  if (lo < 0 || hi >= K) {
+    return Status::Error("token ids out of range: found " + std::to_string(lo) + ".." +
+                         std::to_string(hi) + ", the model has " + std::to_string(K) +
+                         " codes per layer");
+  }
+  torch::NoGradGuard no_grad;
+  const int ds = model_->config().bottleneck.downsample;
+  const int frames = static_cast<int>(tokens.size(0)) * ds;
+  const auto windows = Windows(frames);
+  std::vector<torch::Tensor> outputs;
+  for (const auto& [s, len] : windows) {
+    const torch::Tensor z =
+        model_->network->quantizer()->Lookup(tokens.narrow(0, s / ds, len / ds).to(torch::kLong), Q);
+    outputs.push_back(model_->network->Decode(z.unsqueeze(0), target.tensors).squeeze(0));
+  }
+  return model_->DenormalizeOutput(Blend(outputs, windows, frames).unsqueeze(0), target.tensors)
+      .squeeze(0);
+}
+
+torch::Tensor MotionCodec::ReconstructFeatures(const PreparedClip& clip,
+                                               const PreparedRig& target) const {
+  torch::NoGradGuard no_grad;
+  int frames = 0;
+  const torch::Tensor input = PaddedInput(clip, &frames);
+  const auto windows = Windows(frames);
+  const bool rvq = model_->config().bottleneck.kind == "rvq";
+  std::vector<torch::Tensor> outputs;
+  for (const auto& [s, len] : windows) {
+    tokenizer::EncodeResult enc = model_->network->Encode(input.narrow(1, s, len), clip.target.tensors);
+    torch::Tensor z = enc.latent;
+    if (rvq) {
+      const int64_t n = z.size(1);
+      z = model_->network->quantizer()
+              ->forward(z.reshape({n, -1}), model_->config().bottleneck.layers, false)
+              .quantized.view({1, n, -1});
+    }
+    outputs.push_back(model_->network->Decode(z, target.tensors).squeeze(0));
+  }
+  const torch::Tensor blended = Blend(outputs, windows, frames).narrow(0, 0, clip.features.features.num_frames);
+  return model_->DenormalizeOutput(blended.unsqueeze(0), target.tensors).squeeze(0);
+}
+
+namespace {
+OutputFeatures ToOutputFeatures(const torch::Tensor& output, double fps) {
+  const torch::Tensor t = output.to(torch::kDouble).contiguous();
+  OutputFeatures out;
+  out.Reset(static_cast<int>(t.size(0)), static_cast<int>(t.size(1)), kOutputFeatureDim, fps);
+  std::copy(t.data_ptr<double>(), t.data_ptr<double>() + t.numel(), out.values.begin());
+  return out;
+}
+
+Result<Motion> AtFps(const Motion& m, double fps) {
+  if (fps <= 0 || std::abs(fps - m.fps) < 1e-9) return m;
+  return ResampleMotion(m, fps);
+}
+}  // namespace
+
+Result<Motion> MotionCodec::ToMotion(const torch::Tensor& output, const PreparedRig& target,
+                                     double fps, const RootStart& start) const {
+  const OutputFeatures out = ToOutputFeatures(output, model_->config().data.fps);
+  auto canonical = OutputToMotion(target.canonical.skeleton, out, start);
+  if (!canonical.ok()) return canonical.status().WithPrefix(target.name);
+  canonical->fps = model_->config().data.fps;
+  const Motion source = FromCanonical(target.canonical, *canonical, target.ground_level);
+  return AtFps(source, fps);
+}
+
+Result<Motion> MotionCodec::Reconstruct(const PreparedClip& clip) const {
+  const torch::Tensor out = ReconstructFeatures(clip, clip.target);
+  auto motion = DecodeClip(clip.features, ToOutputFeatures(out, model_->config().data.fps));
+  if (!motion.ok()) return motion.status().WithPrefix(clip.target.name);
+  return AtFps(*motion, clip.source_fps);
+}
+
+Result<Motion> MotionCodec::Retarget(const PreparedClip& clip, const PreparedRig& target) const {
+  const torch::Tensor out = ReconstructFeatures(clip, target);
+  return ToMotion(out, target, clip.source_fps, MotionRootStart(clip.features.canonical, 0));
+}
+
+Result<Motion> MotionCodec::Detokenize(const torch::Tensor& tokens, const PreparedRig& target,
+                                       double fps, int model_frames) const {
+  auto out = DecodeTokens(tokens, target);
+  if (!out.ok()) return out.status();
+  torch::Tensor o = *out;
+  if (model_frames > 0 && model_frames < o.size(0)) o = o.narrow(0, 0, model_frames);
+  return ToMotion(o, target, fps);
+}
+
+}  // namespace anyrig::train

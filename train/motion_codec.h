@@ -1,0 +1,104 @@
+// The tokenizer at work on BVH files: a clip in, 6 layers of tokens out, and tokens back to
+// motion on any rig. Long clips run as windows of data.window frames overlapping by
+// data.overlap (64 and 16 by default): token streams take each token from the window whose
+// middle is closest, decoded outputs are cross-faded over each overlap.
+//
+//   auto codec = MotionCodec::Load(DefaultTokenizerPath(), encoder);
+//   auto clip = codec->PrepareClip("walk.bvh");            // canonical form + features
+//   auto tokens = codec->Tokenize(*clip);                   // [T / 4, 6] int32
+//   auto target = codec->PrepareRig("fox.bvh");             // any rig, motion optional
+//   auto motion = codec->Detokenize(*tokens, *target, clip->source_fps);
+#pragma once
+
+#include <torch/torch.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "skeleton/canonical.h"
+#include "skeleton/feature_path.h"
+#include "skeleton/status.h"
+#include "tokenizer/model.h"
+#include "train/corpus.h"
+
+namespace anyrig::text {
+class SentenceEncoder;
+}
+
+namespace anyrig::train {
+
+// $ANYRIG_TOKENIZER if set, else <source>/models/tokenizer.h5.
+std::string DefaultTokenizerPath();
+
+// A rig ready to receive motion (the target of decoding).
+struct PreparedRig {
+  std::string name;        // file path (messages)
+  Skeleton source;         // as read
+  CanonicalRig canonical;
+  double ground_level = 0;  // source units along the rig's up axis
+  CorpusRig rig;
+  tokenizer::RigTensors tensors;
+  std::string hash;        // of the canonical rig (token files record it)
+};
+
+// A clip ready to encode: its rig plus the motion at the model's fps.
+struct PreparedClip {
+  PreparedRig target;       // the clip's own rig (reconstruction decodes onto it)
+  Motion source_motion;     // as read, at source_fps
+  double source_fps = 0;
+  FeatureClip features;     // canonical form and F_m at the model fps
+};
+
+class MotionCodec {
+ public:
+  static Result<std::unique_ptr<MotionCodec>> Load(const std::string& model_path,
+                                                   text::SentenceEncoder* encoder,
+                                                   const std::string& profiles_dir = "");
+  MotionCodec(std::unique_ptr<tokenizer::TokenizerModel> model, text::SentenceEncoder* encoder,
+              std::vector<RigProfile> profiles);
+
+  const tokenizer::TokenizerModel& model() const { return *model_; }
+  std::string model_hash() const { return model_hash_; }
+
+  // Reads a BVH file. PrepareRig accepts a rig without motion; PrepareClip needs at least
+  // two frames. Errors name the file.
+  Result<PreparedRig> PrepareRig(const std::string& bvh_path) const;
+  Result<PreparedRig> PrepareRig(const Skeleton& skeleton, const Motion& motion,
+                                 const std::string& name) const;
+  Result<PreparedClip> PrepareClip(const std::string& bvh_path) const;
+  Result<PreparedClip> PrepareClip(const Skeleton& skeleton, const Motion& motion,
+                                   const std::string& name) const;
+
+  // Tokens [ceil(T / downsample), layers] int32 of the clip's model-fps frames (rvq only).
+  Result<torch::Tensor> Tokenize(const PreparedClip& clip) const;
+  // Tokens -> normalised... -> raw 14-D output features [T, J, 14] on `target` at model fps.
+  Result<torch::Tensor> DecodeTokens(const torch::Tensor& tokens, const PreparedRig& target) const;
+  // Encode, quantise and decode window by window, cross-fading the outputs: [T, J, 14] raw.
+  torch::Tensor ReconstructFeatures(const PreparedClip& clip, const PreparedRig& target) const;
+
+  // Raw output features at the model fps -> motion on the target's own rig at `fps`,
+  // starting where `start` says (heading, ground position in canonical units).
+  Result<Motion> ToMotion(const torch::Tensor& output, const PreparedRig& target, double fps,
+                          const RootStart& start = {}) const;
+
+  // Conveniences: the whole path, as the CLI runs it.
+  Result<Motion> Reconstruct(const PreparedClip& clip) const;
+  Result<Motion> Retarget(const PreparedClip& clip, const PreparedRig& target) const;
+  Result<Motion> Detokenize(const torch::Tensor& tokens, const PreparedRig& target, double fps,
+                            int model_frames = -1) const;
+
+ private:
+  // Window starts over `frames` (a multiple of the down-sampling) and each window's length.
+  std::vector<std::pair<int, int>> Windows(int frames) const;
+  torch::Tensor Blend(const std::vector<torch::Tensor>& outputs,
+                      const std::vector<std::pair<int, int>>& windows, int frames) const;
+  torch::Tensor PaddedInput(const PreparedClip& clip, int* padded_frames) const;
+
+  std::unique_ptr<tokenizer::TokenizerModel> model_;
+  text::SentenceEncoder* encoder_;
+  std::vector<RigProfile> profiles_;
+  std::string model_hash_;
+};
+
+}  // namespace anyrig::train
