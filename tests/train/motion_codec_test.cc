@@ -1,0 +1,432 @@
+// MotionCodec on BVH files with a tiny model made here (statistics of the example corpus,
+// codebooks initialised from its latents, saved and loaded like a real model): token shapes
+// for long and short clips, tokens owned by the right window, window blending, decoding onto
+// other rigs, the motions it writes, and its errors.
+#include "train/motion_codec.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <gtest/gtest.h>
+
+#include "skeleton/bvh.h"
+#include "skeleton/resample.h"
+#include "tests/train/train_test_util.h"
+#include "train/sampler.h"
+#include "train/tokens_file.h"
+
+namespace anyrig::train {
+namespace {
+
+using testing_support::Encoder;
+using testing_support::ExampleCorpus;
+using testing_support::ExampleRig;
+using testing_support::ExampleStats;
+using testing_support::ScopedTempDir;
+using testing_support::TinyConfig;
+
+bool Contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+// A fresh tiny model whose codebooks were initialised from latents of the example corpus, so
+// that its tokens vary, saved to `path`.
+void MakeModelFile(const tokenizer::TokenizerConfig& config, const std::string& path,
+                   uint64_t seed = 0) {
+  tokenizer::TokenizerModel model(config, ExampleStats(), seed);
+  if (config.bottleneck.kind == "rvq") {
+    torch::NoGradGuard no_grad;
+    const Corpus& corpus = ExampleCorpus();
+    WindowSampler sampler(corpus, testing_support::AllClips(corpus), config.data,
+                          config.bottleneck.downsample);
+    std::vector<torch::Tensor> latents;
+    for (const SubBatch& sb : sampler.Fixed(10)) {
+      const auto rig = testing_support::CorpusRigTensors(corpus, sb.rig, model.stats());
+      const auto z = model.network->Encode(model.NormalizeInput(sb.features, rig), rig).latent;
+      latents.push_back(z.reshape({-1, z.size(2)}));
+    }
+    auto q = model.network->quantizer();
+    auto r = q->forward(torch::cat(latents), config.bottleneck.layers, true);
+    q->ApplyUpdate(r.statistics, at::make_generator<at::CPUGeneratorImpl>(seed));
+  }
+  const Status s = tokenizer::SaveTokenizerModel(path, model);
+  ASSERT_TRUE(s.ok()) << s.message();
+}
+
+std::unique_ptr<MotionCodec> LoadCodec(const std::string& path) {
+  auto codec = MotionCodec::Load(path, Encoder());
+  EXPECT_TRUE(codec.ok()) << codec.status().message();
+  return codec.ok() ? std::move(codec).value() : nullptr;
+}
+
+class MotionCodecTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!testing_support::HaveTextEncoder()) return;
+    dir_ = new ScopedTempDir();
+    MakeModelFile(TinyConfig(), dir_->File("model.h5"));
+    codec_ = LoadCodec(dir_->File("model.h5")).release();
+  }
+  static void TearDownTestSuite() {
+    delete codec_;
+    delete dir_;
+    codec_ = nullptr;
+    dir_ = nullptr;
+  }
+  void SetUp() override {
+    if (!testing_support::HaveTextEncoder()) GTEST_SKIP() << "no text encoder weights";
+    ASSERT_NE(codec_, nullptr);
+  }
+
+  static PreparedClip Clip(const std::string& name) {
+    auto clip = codec_->PrepareClip(ExampleRig(name));
+    EXPECT_TRUE(clip.ok()) << clip.status().message();
+    return clip.ok() ? std::move(clip).value() : PreparedClip{};
+  }
+  static PreparedRig Rig(const std::string& name) {
+    auto rig = codec_->PrepareRig(ExampleRig(name));
+    EXPECT_TRUE(rig.ok()) << rig.status().message();
+    return rig.ok() ? std::move(rig).value() : PreparedRig{};
+  }
+  // The first `frames` frames of an example clip at the model's 20 fps.
+  static PreparedClip ClipOfFrames(const std::string& name, int frames) {
+    auto bvh = ReadBvhFile(ExampleRig(name));
+    EXPECT_TRUE(bvh.ok());
+    Motion m = ResampleMotion(bvh->motion, 20).value();
+    EXPECT_GE(m.num_frames, frames);
+    m.num_frames = frames;
+    m.rotations.resize(static_cast<size_t>(frames) * m.num_joints);
+    m.translations.resize(m.rotations.size());
+    auto clip = codec_->PrepareClip(bvh->skeleton, m, name + " (cut)");
+    EXPECT_TRUE(clip.ok()) << clip.status().message();
+    return clip.ok() ? std::move(clip).value() : PreparedClip{};
+  }
+
+  // Normalised input of the clip, the last frame held up to a multiple of 4: [1, Tp, J, 26].
+  static torch::Tensor PaddedInput(const PreparedClip& clip) {
+    torch::Tensor raw = testing_support::ToTensor(clip.features.features);
+    const int64_t T = raw.size(0), Tp = (T + 3) / 4 * 4;
+    if (Tp > T) raw = torch::cat({raw, raw.narrow(0, T - 1, 1).expand({Tp - T, -1, -1})});
+    return codec_->model().NormalizeInput(raw.unsqueeze(0), clip.target.tensors);
+  }
+  // Token ids of one window [s, s + length) of the padded input, encoded alone: [length/4, 6].
+  static torch::Tensor WindowIds(const PreparedClip& clip, int s, int length) {
+    torch::NoGradGuard no_grad;
+    tokenizer::SataNetwork net = codec_->model().network;  // shares the codec's network
+    const auto z = net->Encode(PaddedInput(clip).narrow(1, s, length), clip.target.tensors).latent;
+    return net->quantizer()->forward(z.reshape({z.size(1), -1}), 6, false).ids.to(torch::kInt);
+  }
+  // Raw output of one window decoded alone onto the clip's own rig: [length, J, 14].
+  static torch::Tensor WindowOutput(const PreparedClip& clip, int s, int length) {
+    torch::NoGradGuard no_grad;
+    const auto& model = codec_->model();
+    tokenizer::SataNetwork net = model.network;
+    const auto z = net->Encode(PaddedInput(clip).narrow(1, s, length), clip.target.tensors).latent;
+    const auto q = net->quantizer()->forward(z.reshape({z.size(1), -1}), 6, false);
+    const auto y = net->Decode(q.quantized.view(z.sizes()), clip.target.tensors);
+    return model.DenormalizeOutput(y, clip.target.tensors).squeeze(0);
+  }
+
+  static ScopedTempDir* dir_;
+  static MotionCodec* codec_;
+};
+ScopedTempDir* MotionCodecTest::dir_ = nullptr;
+MotionCodec* MotionCodecTest::codec_ = nullptr;
+
+TEST_F(MotionCodecTest, TokensOfLongAndShortClips) {
+  // accad: 183 frames at 30 fps -> 122 at 20 fps, many windows of 16; the snake: 17 frames.
+  for (const auto& [name, frames] : std::vector<std::pair<std::string, int>>{
+           {"human_accad_walk.bvh", 122}, {"snake_walk.bvh", 17}, {"human_cmu_walk.bvh", 57}}) {
+    const PreparedClip clip = Clip(name);
+    ASSERT_EQ(clip.features.features.num_frames, frames) << name;
+    auto tokens = codec_->Tokenize(clip);
+    ASSERT_TRUE(tokens.ok()) << tokens.status().message();
+    EXPECT_EQ(tokens->scalar_type(), torch::kInt);
+    EXPECT_EQ(tokens->sizes(), (std::vector<int64_t>{(frames + 3) / 4, 6})) << name;
+    EXPECT_GE(tokens->min().item<int>(), 0);
+    EXPECT_LT(tokens->max().item<int>(), 32);
+    // Tokens vary along the clip (the codebooks were initialised on data).
+    EXPECT_GT(std::get<0>(at::_unique(tokens->select(1, 0))).numel(), 1) << name;
+  }
+  const PreparedClip two = ClipOfFrames("fox_walk.bvh", 2);
+  auto tokens = codec_->Tokenize(two);
+  ASSERT_TRUE(tokens.ok()) << tokens.status().message();
+  EXPECT_EQ(tokens->sizes(), (std::vector<int64_t>{1, 6}));
+}
+
+TEST_F(MotionCodecTest, EachTokenComesFromTheWindowThatOwnsIt) {
+  const PreparedClip clip = Clip("human_accad_walk.bvh");  // 122 frames, padded to 124
+  const torch::Tensor tokens = codec_->Tokenize(clip).value();
+  // Windows of 16 frames start every 12 (0, 12, ..., 96) and the last at 108. Each owns
+  // the tokens up to halfway into its overlaps (rounded down to the token grid): window 0
+  // owns frames [0, 12), window 48 owns [48, 60), the last window [108, 124).
+  const torch::Tensor first = WindowIds(clip, 0, 16);
+  EXPECT_TRUE(torch::equal(tokens.narrow(0, 0, 3), first.narrow(0, 0, 3)));
+  const torch::Tensor middle = WindowIds(clip, 48, 16);
+  EXPECT_TRUE(torch::equal(tokens.narrow(0, 12, 3), middle.narrow(0, 0, 3)));
+  const torch::Tensor last = WindowIds(clip, 108, 16);
+  EXPECT_TRUE(torch::equal(tokens.narrow(0, 27, 4), last));
+  // A window's tokens depend on their context: the ids of window 12 differ from window 0's
+  // at the same frames somewhere in the clip, or ownership would not matter.
+  bool context_matters = false;
+  for (int s = 12; s <= 96 && !context_matters; s += 12) {
+    context_matters = !torch::equal(WindowIds(clip, s, 16).narrow(0, 0, 1),
+                                    WindowIds(clip, s - 12, 16).narrow(0, 3, 1));
+  }
+  EXPECT_TRUE(context_matters);
+}
+
+TEST_F(MotionCodecTest, AClipOfOneWindowDecodesLikeItsReconstruction) {
+  const PreparedClip clip = ClipOfFrames("human_bandai_walk.bvh", 16);
+  const torch::Tensor tokens = codec_->Tokenize(clip).value();
+  ASSERT_EQ(tokens.sizes(), (std::vector<int64_t>{4, 6}));
+  EXPECT_TRUE(torch::equal(tokens, WindowIds(clip, 0, 16)));
+  auto decoded = codec_->DecodeTokens(tokens, clip.target);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().message();
+  const int64_t J = clip.target.tensors.num_joints;
+  EXPECT_EQ(decoded->sizes(), (std::vector<int64_t>{16, J, 14}));
+  const torch::Tensor reconstructed = codec_->ReconstructFeatures(clip, clip.target);
+  EXPECT_TRUE(torch::allclose(*decoded, reconstructed, 1e-4, 1e-5))
+      << (*decoded - reconstructed).abs().max().item<double>();
+  EXPECT_TRUE(torch::allclose(reconstructed, WindowOutput(clip, 0, 16), 1e-5, 1e-6));
+}
+
+TEST_F(MotionCodecTest, ReconstructionBlendsOverlappingWindows) {
+  const PreparedClip clip = Clip("human_accad_walk.bvh");
+  const torch::Tensor out = codec_->ReconstructFeatures(clip, clip.target);
+  const int64_t J = clip.target.tensors.num_joints;
+  ASSERT_EQ(out.sizes(), (std::vector<int64_t>{122, J, 14}));
+  EXPECT_TRUE(torch::isfinite(out).all().item<bool>());
+  const torch::Tensor w0 = WindowOutput(clip, 0, 16), w1 = WindowOutput(clip, 12, 16);
+  // Frames only window 0 covers are its output.
+  EXPECT_TRUE(torch::allclose(out.narrow(0, 0, 12), w0.narrow(0, 0, 12), 1e-5, 1e-6));
+  // In the overlap [12, 16) each value lies between the two windows' values (a cross-fade).
+  const torch::Tensor a = w0.narrow(0, 12, 4), b = w1.narrow(0, 0, 4), o = out.narrow(0, 12, 4);
+  const torch::Tensor lo = torch::min(a, b) - 1e-5, hi = torch::max(a, b) + 1e-5;
+  EXPECT_TRUE(((o >= lo) & (o <= hi)).all().item<bool>());
+  EXPECT_GT((o - a).abs().max().item<double>(), 1e-6);  // both windows contribute
+  EXPECT_GT((o - b).abs().max().item<double>(), 1e-6);
+  // Frames only window 1 covers, [16, 24), are its output.
+  EXPECT_TRUE(torch::allclose(out.narrow(0, 16, 8), w1.narrow(0, 4, 8), 1e-5, 1e-6));
+  // The end comes from the last window [108, 124), cut back to the clip's 122 frames.
+  const torch::Tensor wl = WindowOutput(clip, 108, 16);
+  EXPECT_TRUE(torch::allclose(out.narrow(0, 112, 10), wl.narrow(0, 4, 10), 1e-5, 1e-6));
+  // Decoding the clip's tokens covers every padded frame.
+  auto decoded = codec_->DecodeTokens(codec_->Tokenize(clip).value(), clip.target);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().message();
+  EXPECT_EQ(decoded->sizes(), (std::vector<int64_t>{124, J, 14}));
+}
+
+TEST_F(MotionCodecTest, TokensDecodeOntoAnyRig) {
+  const PreparedClip clip = Clip("human_cmu_walk.bvh");
+  const torch::Tensor tokens = codec_->Tokenize(clip).value();  // [15, 6]
+  for (const char* rig_name :
+       {"fox_walk.bvh", "spider_walk.bvh", "snake_walk.bvh", "human_accad_walk.bvh"}) {
+    const PreparedRig rig = Rig(rig_name);
+    auto out = codec_->DecodeTokens(tokens, rig);
+    ASSERT_TRUE(out.ok()) << out.status().message();
+    const int64_t J = rig.canonical.skeleton.num_joints();
+    ASSERT_EQ(out->sizes(), (std::vector<int64_t>{60, J, 14})) << rig_name;
+    EXPECT_TRUE(torch::isfinite(*out).all().item<bool>());
+    // r only at the root, t only where the rig carries it.
+    EXPECT_EQ(out->narrow(1, 1, J - 1).narrow(-1, kOutputR, 4).abs().max().item<float>(), 0);
+    for (int j = 0; j < J; ++j) {
+      if (rig.tensors.animated[j].item<float>() == 0) {
+        EXPECT_EQ(out->select(1, j).narrow(-1, kOutputT, 3).abs().max().item<float>(), 0);
+      }
+    }
+  }
+}
+
+// Every value of a motion is finite.
+bool Finite(const Motion& m) {
+  for (const auto& q : m.rotations) {
+    if (!q.coeffs().allFinite()) return false;
+  }
+  for (const auto& t : m.translations) {
+    if (!t.allFinite()) return false;
+  }
+  return true;
+}
+
+TEST_F(MotionCodecTest, ReconstructRetargetAndDetokenizeGiveMotionsOnTheTargetRig) {
+  auto source = ReadBvhFile(ExampleRig("human_accad_walk.bvh"));
+  auto fox = ReadBvhFile(ExampleRig("fox_walk.bvh"));
+  auto spider = ReadBvhFile(ExampleRig("spider_walk.bvh"));
+  ASSERT_TRUE(source.ok() && fox.ok() && spider.ok());
+  const PreparedClip clip = Clip("human_accad_walk.bvh");
+  // The model's 20 fps grid ends within one model frame of the source's last frame.
+  const int slack = static_cast<int>(std::ceil(source->motion.fps / 20.0));
+
+  auto reconstructed = codec_->Reconstruct(clip);
+  ASSERT_TRUE(reconstructed.ok()) << reconstructed.status().message();
+  EXPECT_EQ(reconstructed->num_joints, source->skeleton.num_joints());
+  EXPECT_DOUBLE_EQ(reconstructed->fps, source->motion.fps);
+  EXPECT_LE(reconstructed->num_frames, source->motion.num_frames);
+  EXPECT_GE(reconstructed->num_frames, source->motion.num_frames - slack);
+  EXPECT_TRUE(Finite(*reconstructed));
+  EXPECT_FALSE(WriteBvhString(source->skeleton, *reconstructed).empty());
+
+  const PreparedRig fox_rig = Rig("fox_walk.bvh");
+  auto retargeted = codec_->Retarget(clip, fox_rig);
+  ASSERT_TRUE(retargeted.ok()) << retargeted.status().message();
+  EXPECT_EQ(retargeted->num_joints, fox->skeleton.num_joints());
+  EXPECT_DOUBLE_EQ(retargeted->fps, source->motion.fps);
+  EXPECT_GE(retargeted->num_frames, source->motion.num_frames - slack);
+  EXPECT_TRUE(Finite(*retargeted));
+
+  const torch::Tensor tokens = codec_->Tokenize(clip).value();
+  const PreparedRig spider_rig = Rig("spider_walk.bvh");
+  auto detokenized =
+      codec_->Detokenize(tokens, spider_rig, 24.0, clip.features.features.num_frames);
+  ASSERT_TRUE(detokenized.ok()) << detokenized.status().message();
+  EXPECT_EQ(detokenized->num_joints, spider->skeleton.num_joints());
+  EXPECT_DOUBLE_EQ(detokenized->fps, 24.0);
+  // 122 frames at 20 fps span 6.05 s: 146 frames at 24 fps.
+  EXPECT_EQ(detokenized->num_frames, 146);
+  EXPECT_TRUE(Finite(*detokenized));
+  // Without model_frames every decoded frame is kept (124 at 20 fps).
+  auto all = codec_->Detokenize(tokens, spider_rig, 20.0);
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ(all->num_frames, 124);
+}
+
+TEST_F(MotionCodecTest, TargetRigsNeedNoMotion) {
+  ScopedTempDir dir;
+  auto fox = ReadBvhFile(ExampleRig("fox_walk.bvh"));
+  ASSERT_TRUE(fox.ok());
+  Motion none = fox->motion;
+  none.num_frames = 0;
+  none.rotations.clear();
+  none.translations.clear();
+  const std::string path = dir.File("fox_rig.bvh");
+  ASSERT_TRUE(WriteBvhFile(path, fox->skeleton, none).ok());
+  auto rig = codec_->PrepareRig(path);
+  ASSERT_TRUE(rig.ok()) << rig.status().message();
+  auto motion = codec_->Detokenize(torch::zeros({4, 6}, torch::kInt), *rig, 30.0);
+  ASSERT_TRUE(motion.ok()) << motion.status().message();
+  EXPECT_EQ(motion->num_joints, fox->skeleton.num_joints());
+  // ... but a clip to encode needs two frames or more.
+  auto empty = codec_->PrepareClip(path);
+  ASSERT_FALSE(empty.ok());
+  EXPECT_TRUE(Contains(empty.status().message(), path)) << empty.status().message();
+  EXPECT_TRUE(Contains(empty.status().message(), "at least 2")) << empty.status().message();
+  Motion one = fox->motion;
+  one.num_frames = 1;
+  one.rotations.resize(one.num_joints);
+  one.translations.resize(one.num_joints);
+  auto single = codec_->PrepareClip(fox->skeleton, one, "one.bvh");
+  ASSERT_FALSE(single.ok());
+  EXPECT_TRUE(Contains(single.status().message(), "one.bvh: 1 frame(s)"))
+      << single.status().message();
+  auto missing = codec_->PrepareRig(dir.File("none.bvh"));
+  ASSERT_FALSE(missing.ok());
+  EXPECT_TRUE(Contains(missing.status().message(), dir.File("none.bvh")));
+}
+
+TEST_F(MotionCodecTest, BadTokensAreErrors) {
+  const PreparedRig rig = Rig("snake_walk.bvh");
+  const torch::Tensor good = torch::zeros({5, 6}, torch::kInt);
+  ASSERT_TRUE(codec_->DecodeTokens(good, rig).ok());
+  torch::Tensor high = good.clone();
+  high[2][4] = 32;
+  auto h = codec_->DecodeTokens(high, rig);
+  ASSERT_FALSE(h.ok());
+  EXPECT_TRUE(Contains(h.status().message(), "out of range: found 0..32")) << h.status().message();
+  EXPECT_TRUE(Contains(h.status().message(), "32 codes per layer")) << h.status().message();
+  torch::Tensor low = good.clone();
+  low[0][0] = -1;
+  EXPECT_FALSE(codec_->DecodeTokens(low, rig).ok());
+  EXPECT_FALSE(codec_->DecodeTokens(torch::zeros({5, 5}, torch::kInt), rig).ok());
+  EXPECT_FALSE(codec_->DecodeTokens(torch::zeros({30}, torch::kInt), rig).ok());
+  EXPECT_FALSE(codec_->DecodeTokens(torch::zeros({0, 6}, torch::kInt), rig).ok());
+  EXPECT_FALSE(codec_->Detokenize(high, rig, 30).ok());
+  // Out-of-range ids that come from a tokens file: read fine, refused when decoded.
+  ScopedTempDir dir;
+  TokensFile file;
+  file.model_hash = codec_->model_hash();
+  file.layers = 6;
+  file.codebook_size = 32;
+  file.downsample = 4;
+  file.model_fps = 20;
+  TokenClip c;
+  c.name = "bad";
+  c.source = "bad.bvh";
+  c.fps = 30;
+  c.frames = 30;
+  c.model_frames = 20;
+  c.rig_hash = rig.hash;
+  c.tokens = torch::full({5, 6}, 40, torch::kInt);
+  file.clips.push_back(c);
+  ASSERT_TRUE(WriteTokensFile(dir.File("bad.h5"), file).ok());
+  auto read = ReadTokensFile(dir.File("bad.h5"));
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  auto d = codec_->Detokenize(read->clips[0].tokens, rig, 30, 20);
+  ASSERT_FALSE(d.ok());
+  EXPECT_TRUE(Contains(d.status().message(), "out of range")) << d.status().message();
+}
+
+TEST_F(MotionCodecTest, LoadErrorsAndVaeModels) {
+  ScopedTempDir dir;
+  auto missing = MotionCodec::Load(dir.File("none.h5"), Encoder());
+  ASSERT_FALSE(missing.ok());
+  EXPECT_TRUE(Contains(missing.status().message(), dir.File("none.h5")));
+  tokenizer::TokenizerConfig vae = TinyConfig();
+  vae.bottleneck.kind = "vae";
+  MakeModelFile(vae, dir.File("vae.h5"));
+  auto codec = LoadCodec(dir.File("vae.h5"));
+  ASSERT_TRUE(codec);
+  auto clip = codec->PrepareClip(ExampleRig("snake_walk.bvh"));
+  ASSERT_TRUE(clip.ok());
+  auto tokens = codec->Tokenize(*clip);
+  ASSERT_FALSE(tokens.ok());
+  EXPECT_TRUE(Contains(tokens.status().message(), "VAE")) << tokens.status().message();
+  EXPECT_FALSE(codec->DecodeTokens(torch::zeros({4, 6}, torch::kInt), clip->target).ok());
+  auto reconstructed = codec->Reconstruct(*clip);  // no tokens needed
+  ASSERT_TRUE(reconstructed.ok()) << reconstructed.status().message();
+  EXPECT_TRUE(Finite(*reconstructed));
+  // Other models, other hashes; the hash is the model's.
+  EXPECT_NE(codec->model_hash(), codec_->model_hash());
+  EXPECT_EQ(codec_->model_hash(), codec_->model().Hash());
+}
+
+// BUG (see ConfigTest.DISABLED_OverlapMustBeAMultipleOfDownsample): with data.overlap 6 and
+// downsample 4, MotionCodec::Windows starts a window at frame 10, and Tokenize stores that
+// window's token for frames [10, 14) as the token of frames [12, 16). Every token must be what
+// some window aligned to the token grid gives for its frames.
+TEST_F(MotionCodecTest, DISABLED_TokensOfMisalignedWindowsMatchTheirFrames) {
+  tokenizer::TokenizerConfig config = TinyConfig();
+  config.data.overlap = 6;
+  if (!config.Validate().ok()) return;  // rejecting the config is a fix too
+  ScopedTempDir dir;
+  MakeModelFile(config, dir.File("model.h5"));
+  auto codec = LoadCodec(dir.File("model.h5"));
+  ASSERT_TRUE(codec);
+  auto bvh = ReadBvhFile(ExampleRig("human_accad_walk.bvh"));
+  Motion m = ResampleMotion(bvh->motion, 20).value();
+  m.num_frames = 28;
+  m.rotations.resize(28 * m.num_joints);
+  m.translations.resize(m.rotations.size());
+  auto clip = codec->PrepareClip(bvh->skeleton, m, "cut");
+  ASSERT_TRUE(clip.ok());
+  const torch::Tensor tokens = codec->Tokenize(*clip).value();  // [7, 6]
+  torch::NoGradGuard no_grad;
+  const auto& model = codec->model();
+  const torch::Tensor input = model.NormalizeInput(
+      testing_support::ToTensor(clip->features.features).unsqueeze(0), clip->target.tensors);
+  tokenizer::SataNetwork net = model.network;
+  std::map<int, torch::Tensor> aligned;  // window start -> ids [4, 6]
+  for (int s = 0; s <= 12; s += 4) {
+    const auto z = net->Encode(input.narrow(1, s, 16), clip->target.tensors).latent;
+    aligned[s] = net->quantizer()->forward(z.reshape({4, -1}), 6, false).ids.to(torch::kInt);
+  }
+  for (int n = 0; n < 7; ++n) {
+    bool found = false;
+    for (const auto& [s, ids] : aligned) {
+      if (4 * n >= s && 4 * n < s + 16 && torch::equal(ids[(4 * n - s) / 4], tokens[n]))
+        found = true;
+    }
+    EXPECT_TRUE(found) << "token " << n << " matches no aligned window";
+  }
+}
+
+}  // namespace
+}  // namespace anyrig::train
