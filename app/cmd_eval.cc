@@ -134,7 +134,7 @@ int RunEval(const std::vector<std::string>& args) {
   const std::string root = manifest.substr(0, manifest.rfind('/') + 1);
   std::map<std::string, Mean> model_by_group, base_by_group;
   Mean model_all, base_all;
-  double internal = 0, cross = 0;
+  double internal = 0, cross = 0, internal_local = 0, cross_local = 0;
   int retargeted = 0;
   size_t index = 0;
   for (const auto& e : selected) {
@@ -159,7 +159,7 @@ int RunEval(const std::vector<std::string>& args) {
       const anyrig::train::RigVariant variants[2] = {
           anyrig::train::MakeBoneLengthVariant(bvh->skeleton, bvh->motion, 1000 + index),
           anyrig::train::MakeInsertRenameVariant(bvh->skeleton, bvh->motion)};
-      double errors[2] = {0, 0};
+      double errors[2] = {0, 0}, local[2] = {0, 0};
       bool ok = true;
       for (int k = 0; k < 2 && ok; ++k) {
         auto rig = (*codec)->PrepareRig(variants[k].skeleton, variants[k].motion, e.file + " variant");
@@ -175,10 +175,14 @@ int RunEval(const std::vector<std::string>& args) {
         }
         errors[k] = anyrig::train::RetargetError(variants[k].skeleton, variants[k].motion, *result,
                                                  rig->canonical.height);
+        local[k] = anyrig::train::RetargetError(variants[k].skeleton, variants[k].motion, *result,
+                                                rig->canonical.height, true);
       }
       if (ok) {
         internal += errors[0];
         cross += errors[1];
+        internal_local += local[0];
+        cross_local += local[1];
         ++retargeted;
       }
     }
@@ -201,7 +205,8 @@ int RunEval(const std::vector<std::string>& args) {
     out << "\nretargeting error (SAME: mean squared global position error / height^2 x 1000), "
         << retargeted << " clips: internal (bone lengths x[0.8, 1.25]) " << F(internal / retargeted, 2)
         << ", cross (a joint inserted in every limb bone, joints renamed) " << F(cross / retargeted, 2)
-        << "\n";
+        << "; relative to the root in each frame: internal " << F(internal_local / retargeted, 2)
+        << ", cross " << F(cross_local / retargeted, 2) << "\n";
   }
   std::cout << out.str();
   if (p->Has("-o")) {

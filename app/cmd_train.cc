@@ -146,10 +146,40 @@ int RunTrain(const std::vector<std::string>& args) {
   return 0;
 }
 
+// `anyrig model export CHECKPOINT.h5 -o MODEL.h5 [--half]`: a model file (no optimizer
+// state) from a checkpoint, e.g. to ship the last checkpoint of a run that was stopped.
+int RunExport(const std::vector<std::string>& args) {
+  const std::vector<OptionSpec> specs = {{"-o", "-o", "MODEL.h5", "output model (required)"},
+                                         {"--half", "", "", "store network weights as float16"}};
+  auto parsed = anyrig::app::ParseArgs(args, 2, specs);
+  if (!parsed.ok() || parsed->positional.size() != 1 || !parsed->Has("-o")) {
+    std::cerr << "usage: anyrig model export CHECKPOINT.h5 -o MODEL.h5 [--half]\n";
+    return kExitUsage;
+  }
+  anyrig::tokenizer::TrainingState state;
+  auto model = anyrig::tokenizer::LoadTokenizerModel(parsed->positional[0], &state);
+  if (!model.ok()) {
+    std::cerr << "anyrig model export: " << model.status().message() << "\n";
+    return kExitInput;
+  }
+  const anyrig::Status s = anyrig::tokenizer::SaveTokenizerModel(
+      parsed->Get("-o"), **model, nullptr, parsed->Has("--half"),
+      {{"trained_steps", std::to_string(state.step)}});
+  if (!s.ok()) {
+    std::cerr << "anyrig model export: " << s.message() << "\n";
+    return kExitInput;
+  }
+  std::cerr << "wrote " << parsed->Get("-o") << " (step " << state.step << ")\n";
+  return 0;
+}
+
 int RunModel(const std::vector<std::string>& args) {
+  if (args.size() >= 2 && args[1] == "export") return RunExport(args);
   if (args.size() < 3 || args[1] != "info") {
     std::cout << "usage: anyrig model info CONFIG.yaml|MODEL.h5 [--frames 64] [--joints 24]\n"
-                 "  parameters, model file size, forward GFLOP per window\n";
+                 "  parameters, codebook size, forward GFLOP per window (and a model's hash)\n"
+                 "       anyrig model export CHECKPOINT.h5 -o MODEL.h5 [--half]\n"
+                 "  a model file without optimizer state\n";
     return args.size() >= 2 && (args[1] == "--help" || args[1] == "-h") ? 0 : kExitUsage;
   }
   const std::vector<OptionSpec> specs = {{"--frames", "", "N", "window frames (default 64)"},

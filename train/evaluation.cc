@@ -120,26 +120,42 @@ double VerticalExtent(const Skeleton& s, const Motion& m) {
 }
 }  // namespace
 
+// The joint that carries the clip's path: the first whose translation moves (Bandai's Hips
+// under a static joint_Root), else joint 0.
+int PathJoint(const Skeleton& skeleton, const Motion& motion) {
+  auto root = FindMotionRoot(skeleton, motion);
+  return root.ok() ? *root : 0;
+}
+
 RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion, uint64_t seed) {
   const int J = skeleton.num_joints();
+  const int path = PathJoint(skeleton, motion);
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> factor(std::log(0.8), std::log(1.25));
   std::vector<double> f(J, 1.0);
-  for (int j = 1; j < J; ++j) f[j] = std::exp(factor(rng));
+  for (int j = path + 1; j < J; ++j) f[j] = std::exp(factor(rng));
   for (const auto& [l, r] : FindSidePairs(skeleton)) f[r] = f[l];
   RigVariant v;
   v.skeleton = skeleton;
   v.motion = motion;
-  for (int j = 1; j < J; ++j) v.skeleton.offsets[j] = skeleton.offsets[j] * f[j];
+  for (int j = path + 1; j < J; ++j) v.skeleton.offsets[j] = skeleton.offsets[j] * f[j];
   for (EndSite& e : v.skeleton.end_sites) e.offset *= f[e.parent];
   for (int t = 0; t < motion.num_frames; ++t) {
-    for (int j = 1; j < J; ++j) {
+    for (int j = path + 1; j < J; ++j) {
       v.motion.translation(t, j) = motion.translation(t, j) - skeleton.offsets[j] + v.skeleton.offsets[j];
     }
   }
-  // the root's path scales with the body, as a taller performer's would
+  // the path scales with the body about where it starts, as a taller performer's would
   const double ratio = VerticalExtent(v.skeleton, v.motion) / VerticalExtent(skeleton, motion);
-  for (int t = 0; t < motion.num_frames; ++t) v.motion.translation(t, 0) = motion.translation(t, 0) * ratio;
+  if (motion.num_frames > 0) {
+    const Eigen::Vector3d start = motion.translation(0, path);
+    for (int t = 0; t < motion.num_frames; ++t) {
+      const Eigen::Vector3d d = motion.translation(t, path) - start;
+      Eigen::Vector3d p = start + d * ratio;
+      p.y() = motion.translation(t, path).y() * ratio;
+      v.motion.translation(t, path) = p;
+    }
+  }
   return v;
 }
 
@@ -202,15 +218,18 @@ RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motio
 }
 
 double RetargetError(const Skeleton& skeleton, const Motion& truth, const Motion& result,
-                     double height) {
+                     double height, bool relative_to_root) {
   const WorldMotion a = ForwardKinematics(skeleton, truth), b = ForwardKinematics(skeleton, result);
   const int T = std::min(truth.num_frames, result.num_frames), J = skeleton.num_joints();
   if (T == 0) return 0;
-  Eigen::Vector3d shift = a.position(0, 0) - b.position(0, 0);
+  const int root = PathJoint(skeleton, truth);
+  Eigen::Vector3d shift = a.position(0, root) - b.position(0, root);
   shift.y() = 0;
   double sum = 0;
   for (int t = 0; t < T; ++t) {
-    for (int j = 0; j < J; ++j) sum += (a.position(t, j) - b.position(t, j) - shift).squaredNorm();
+    const Eigen::Vector3d offset =
+        relative_to_root ? Eigen::Vector3d(a.position(t, root) - b.position(t, root)) : shift;
+    for (int j = 0; j < J; ++j) sum += (a.position(t, j) - b.position(t, j) - offset).squaredNorm();
   }
   return sum / (static_cast<double>(T) * J) / (height * height) * 1000.0;
 }

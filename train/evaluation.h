@@ -50,7 +50,9 @@ RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motio
 
 // SAME's retargeting error of `result` against `truth` (same skeleton): mean over joints and
 // frames of |p - p*|^2 / height^2 x 1000, with both paths starting at the truth's start.
+// With `relative_to_root`, positions are taken relative to each frame's root position (the
+// pose error without the drift of the root's integrated path).
 double RetargetError(const Skeleton& skeleton, const Motion& truth, const Motion& result,
-                     double height);
+                     double height, bool relative_to_root = false);
 
 }  // namespace anyrig::train

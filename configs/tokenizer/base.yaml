@@ -1,8 +1,9 @@
-# base: the paper's size (about 8.41M parameters, `anyrig model info` prints it). Too slow to
-# train on 2 CPU cores in a session; here for machines with more compute.
+# base: the paper's size: 8.23M parameters against its 8.41M (`anyrig model info` prints it;
+# width 232 = 8 heads of 29). Too slow to train on 2 CPU cores in a session; here for
+# machines with more compute.
 name: base
 model:
-  width: 256
+  width: 232
   heads: 8
   ff_mult: 2
   encoder_blocks: 3
