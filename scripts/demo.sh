@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The main job on the shipped examples: what anyrig can do end to end today (until a model
-# ships): every example rig through canonical form and motion features and back, its joint
-# descriptions, a sentence embedding, and pictures of the result. Outputs go to out/.
+# The main job on the shipped examples: what anyrig can do end to end today (until a generator
+# ships): the shipped tokenizer (models/tokenizer.h5) tokenizes, reconstructs and retargets
+# motion between species; every example rig goes through canonical form and motion features
+# and back, with its joint descriptions, a sentence embedding, and pictures. Outputs: out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 A=build/app/anyrig
@@ -21,4 +22,19 @@ echo "text similar: $("$A" text similar "a person walks forward" "someone stride
 "$A" render examples/rigs/fox_walk.bvh out/fox_walk_via_features.bvh -o out/fox_round_trip.mp4 \
   --label input --label "via features" --title "a fox walks: input | via features"
 "$A" view examples/rigs/*.bvh -o out/example_rigs.html
+# The tokenizer: motion -> 6 layers of tokens -> motion, on its own rig and across species.
+if [ -f models/tokenizer.h5 ]; then
+  H=examples/rigs/human_bandai_walk.bvh F=examples/rigs/fox_walk.bvh S=examples/rigs/spider_walk.bvh
+  "$A" tokenize "$H" -o out/human_walk_tokens.h5
+  "$A" detokenize out/human_walk_tokens.h5 --rig "$H" -o out/human_walk_from_tokens.bvh
+  "$A" reconstruct examples/rigs/human_accad_walk.bvh -o out/accad_walk_reconstructed.bvh
+  "$A" retarget "$H" --rig "$F" -o out/human_walk_on_fox.bvh
+  "$A" retarget "$F" --rig "$H" -o out/fox_walk_on_human.bvh
+  "$A" retarget "$H" --rig "$S" -o out/human_walk_on_spider.bvh
+  "$A" render "$H" out/human_walk_from_tokens.bvh out/human_walk_on_fox.bvh \
+    out/human_walk_on_spider.bvh -o out/retarget.png --title "a human walk: source | tokens | fox | spider"
+  "$A" render "$H" out/human_walk_from_tokens.bvh out/human_walk_on_fox.bvh \
+    out/human_walk_on_spider.bvh -o out/retarget.mp4 --label source --label "from tokens" \
+    --label fox --label spider --title "a human walk through the tokenizer"
+fi
 echo "demo: outputs in out/ (open out/example_rigs.html in a browser)"
