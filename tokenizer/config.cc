@@ -117,7 +117,9 @@ Status TokenizerConfig::Validate() const {
   auto err = [](const std::string& key, const std::string& what) {
     return Status::Error(key + ": " + what);
   };
-  if (model.width < 8) return err("model.width", "must be at least 8");
+  if (model.width < 8 || model.width % 2 != 0) {
+    return err("model.width", "must be even and at least 8 (sinusoidal positions pair up)");
+  }
   if (model.heads < 1 || model.width % model.heads != 0) {
     return err("model.heads", "must divide model.width (" + std::to_string(model.width) + ")");
   }
@@ -150,8 +152,8 @@ Status TokenizerConfig::Validate() const {
   if (data.window < 8 || data.window % ds != 0) {
     return err("data.window", "must be >= 8 and a multiple of bottleneck.downsample");
   }
-  if (data.overlap < 0 || data.overlap * 2 > data.window) {
-    return err("data.overlap", "must be in [0, window / 2]");
+  if (data.overlap < 0 || data.overlap * 2 > data.window || data.overlap % ds != 0) {
+    return err("data.overlap", "must be in [0, window / 2] and a multiple of bottleneck.downsample");
   }
   if (data.min_frames < ds || data.min_frames > data.window) {
     return err("data.min_frames", "must be in [downsample, window]");
@@ -240,7 +242,12 @@ std::string TokenizerConfigToYaml(const TokenizerConfig& config) {
     } else if (auto* p = std::get_if<bool*>(&f.ptr)) {
       out << (**p ? "true" : "false");
     } else {
-      out << *std::get<std::string*>(f.ptr);
+      out << '"';  // quoted, so any name reads back as the same string
+      for (char ch : *std::get<std::string*>(f.ptr)) {
+        if (ch == '"' || ch == '\\') out << '\\';
+        out << ch;
+      }
+      out << '"';
     }
     out << "\n";
   }

@@ -62,6 +62,6 @@ class Hdf5Reader {
 };
 
 // Short hex digest (FNV-1a 64) of bytes: model and rig hashes in token files.
-std::string HexDigest(const void* data, size_t size, uint64_t seed = 1469598103934665603ULL);
+std::string HexDigest(const void* data, size_t size, uint64_t seed = 14695981039346656037ULL);
 
 }  // namespace anyrig::tokenizer

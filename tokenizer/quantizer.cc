@@ -77,10 +77,12 @@ void ResidualQuantizerImpl::ApplyUpdate(const CodebookStatistics& s, at::Generat
       const torch::Tensor init =
           pool.index_select(0, pick) +
           1e-3 * torch::randn(codebooks_[l].sizes(), generator, torch::kFloat);
+      // usage as if every code were used equally, so none looks dead at the start; the EMA
+      // sum is code x usage, so the next update leaves an unused code where it is
+      const double usage = s.counts[l].sum().item<double>() / config_.codebook_size;
       codebooks_[l].copy_(init);
-      embed_sum_[l].copy_(init);
-      // usage as if every code were used equally, so none looks dead at the start
-      cluster_size_[l].fill_(s.counts[l].sum().item<double>() / config_.codebook_size);
+      embed_sum_[l].copy_(init * usage);
+      cluster_size_[l].fill_(usage);
     }
     initialized_.fill_(true);
     return;
@@ -101,9 +103,10 @@ void ResidualQuantizerImpl::ApplyUpdate(const CodebookStatistics& s, at::Generat
       const torch::Tensor pool = s.samples[l];
       const torch::Tensor pick = torch::randint(pool.size(0), {n_dead}, generator, torch::kLong);
       const torch::Tensor fresh = pool.index_select(0, pick);
+      const double usage = s.counts[l].sum().item<double>() / config_.codebook_size;
       codebooks_[l].index_copy_(0, dead, fresh);
-      embed_sum_[l].index_copy_(0, dead, fresh);
-      cluster_size_[l].index_fill_(0, dead, s.counts[l].sum().item<double>() / config_.codebook_size);
+      embed_sum_[l].index_copy_(0, dead, fresh * usage);
+      cluster_size_[l].index_fill_(0, dead, usage);
       idle_steps_[l].index_fill_(0, dead, 0.0);
     }
   }

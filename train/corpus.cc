@@ -54,9 +54,12 @@ std::string Dirname(const std::string& path) {
   return slash == std::string::npos ? "." : path.substr(0, slash);
 }
 
-long long FileSize(const std::string& path) {
+// Size and modification time (ns): a clip edited in place invalidates the cache.
+std::string FileStamp(const std::string& path) {
   struct stat st;
-  return stat(path.c_str(), &st) == 0 ? static_cast<long long>(st.st_size) : -1;
+  if (stat(path.c_str(), &st) != 0) return "missing";
+  return std::to_string(st.st_size) + "@" + std::to_string(st.st_mtim.tv_sec) + "." +
+         std::to_string(st.st_mtim.tv_nsec);
 }
 
 struct Selected {
@@ -103,7 +106,7 @@ std::string CacheKey(const std::vector<Selected>& clips, const tokenizer::DataCo
       << d.contact_speed << " min " << d.min_frames << "\n";
   for (const Selected& c : clips) {
     out << c.file << '|' << c.split << '|' << c.species << '|' << c.family << '|' << c.skeleton
-        << '|' << FileSize(c.path) << '|' << Join(c.captions) << "\n";
+        << '|' << FileStamp(c.path) << '|' << Join(c.captions) << "\n";
   }
   const std::string s = out.str();
   return tokenizer::HexDigest(s.data(), s.size());

@@ -241,7 +241,8 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     if (!s.ok()) return s.WithPrefix(checkpoint_path);
   }
   int64_t step = resumed ? state.step : 0;
-  const int64_t last = cfg.train.steps;
+  // --steps wins on --resume too (the checkpoint's config holds the first run's budget)
+  const int64_t last = o.steps >= 0 ? o.steps : cfg.train.steps;
   log << "train tokenizer: config " << cfg.name << ", " << model->ParameterCount()
       << " parameters, " << train_clips.size() << " training clips on "
       << corpus->rigs.size() << " rigs, " << val_clips.size() << " validation clips, batch "

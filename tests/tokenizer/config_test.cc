@@ -74,7 +74,12 @@ TEST(ConfigTest, DefaultsValidate) {
   EXPECT_TRUE(TokenizerConfig{}.Validate().ok()) << TokenizerConfig{}.Validate().message();
   auto empty = ParseTokenizerConfig("name: defaults\n", "d.yaml");
   ASSERT_TRUE(empty.ok()) << empty.status().message();
-  EXPECT_EQ(TokenizerConfigToYaml(*empty).substr(0, 15), "name: defaults\n");
+  auto back = ParseTokenizerConfig(TokenizerConfigToYaml(*empty), "round trip");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->name, "defaults");
+  TokenizerConfig defaults;
+  defaults.name = "defaults";
+  EXPECT_EQ(TokenizerConfigToYaml(*back), TokenizerConfigToYaml(defaults));
 }
 
 TEST(ConfigTest, UnknownKeysNameTheFileLineAndDottedPath) {
@@ -210,10 +215,10 @@ TEST(ConfigTest, YamlRoundTripIsExact) {
   EXPECT_EQ(TokenizerConfigToYaml(*back), TokenizerConfigToYaml(c));
 }
 
-// BUG (tokenizer/config.cc, TokenizerConfigToYaml): strings are printed unquoted, so a name
+// Regression test of a fixed bug (tokenizer/config.cc, TokenizerConfigToYaml): strings are printed unquoted, so a name
 // that YAML reads differently ("", "v2: wide", "#3", " padded ") does not parse back; the model
 // file stores this text, so such a model could not be loaded again.
-TEST(ConfigTest, DISABLED_NamesThatNeedQuotingRoundTrip) {
+TEST(ConfigTest, NamesThatNeedQuotingRoundTrip) {
   for (const std::string name : {"", "v2: wide", "#3", " padded "}) {
     TokenizerConfig c;
     c.name = name;
@@ -223,11 +228,11 @@ TEST(ConfigTest, DISABLED_NamesThatNeedQuotingRoundTrip) {
   }
 }
 
-// BUG (tokenizer/config.cc, TokenizerConfig::Validate): data.overlap need not be a multiple
+// Regression test of a fixed bug (tokenizer/config.cc, TokenizerConfig::Validate): data.overlap need not be a multiple
 // of bottleneck.downsample, but MotionCodec::Windows steps by window - overlap, so window
 // starts fall between token boundaries and Tokenize / DecodeTokens mix up which frames a token
 // stands for (see MotionCodecTest.DISABLED_TokensOfMisalignedWindowsMatchTheirFrames).
-TEST(ConfigTest, DISABLED_OverlapMustBeAMultipleOfDownsample) {
+TEST(ConfigTest, OverlapMustBeAMultipleOfDownsample) {
   const std::string m = ParseError("data:\n  window: 16\n  overlap: 6\n  min_frames: 8\n");
   EXPECT_TRUE(Contains(m, "data.overlap")) << m;
 }

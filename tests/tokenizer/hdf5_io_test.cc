@@ -278,10 +278,10 @@ TEST(Hdf5IoTest, HexDigestIsStableAndSensitive) {
   EXPECT_NE(HexDigest("joint0:-1;", 10, 1), a);  // seed
 }
 
-// BUG (tokenizer/hdf5_io.h, HexDigest): documented as FNV-1a 64, but the default seed is
+// Regression test of a fixed bug (tokenizer/hdf5_io.h, HexDigest): documented as FNV-1a 64, but the default seed is
 // 1469598103934665603, the FNV offset basis 14695981039346656037 with its last digit lost, so
 // no other FNV-1a implementation (a Python peer reading token files) gets the same hashes.
-TEST(Hdf5IoTest, DISABLED_HexDigestIsFnv1a64) {
+TEST(Hdf5IoTest, HexDigestIsFnv1a64) {
   EXPECT_EQ(HexDigest("", 0), "cbf29ce484222325");
   EXPECT_EQ(HexDigest("a", 1), "af63dc4c8601ec8c");
   EXPECT_EQ(HexDigest("foobar", 6), "85944171f73967e8");

@@ -195,6 +195,7 @@ TEST(NetworkTest, DownsamplingFactors) {
   for (int ds : {1, 2, 4, 8}) {
     TokenizerConfig c = TinyConfig();
     c.bottleneck.downsample = ds;
+    c.data.overlap = std::max(ds, 4);  // whole tokens
     ASSERT_TRUE(c.Validate().ok()) << c.Validate().message();
     SataNetwork net = MakeNetwork(c);
     const EncodeResult enc = net->Encode(RandomFeatures(2, 16, 6), rig);
@@ -248,10 +249,10 @@ TEST(NetworkTest, FlopsGrowWithFramesJointsAndWidth) {
   EXPECT_NEAR(ForwardFlopsPerWindow(tiny, 64, 48) / base, 2.0, 0.3);
 }
 
-// BUG (tokenizer/network.cc, PositionTable; tokenizer/config.cc, Validate): an odd width that
+// Regression test of a fixed bug (tokenizer/network.cc, PositionTable; tokenizer/config.cc, Validate): an odd width that
 // the heads divide (9 with 3 heads) validates, but the sinusoid table has 2 * ceil(width / 2)
 // columns, so the temporal block throws a shape error at the first forward.
-TEST(NetworkTest, DISABLED_EveryConfigThatValidatesRuns) {
+TEST(NetworkTest, EveryConfigThatValidatesRuns) {
   TokenizerConfig c = TinyConfig();
   c.model.width = 9;
   c.model.heads = 3;

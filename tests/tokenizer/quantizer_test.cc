@@ -221,19 +221,20 @@ TEST(QuantizerTest, LayersLeftOutByDropoutAreNotReset) {
   EXPECT_LT(idle_steps[0].max().item<float>(), 6);
 }
 
-// BUG (tokenizer/quantizer.cc, ApplyUpdate): the EMA state keeps codebook = embed_sum /
+// Regression test of a fixed bug (tokenizer/quantizer.cc, ApplyUpdate): the EMA state keeps codebook = embed_sum /
 // cluster_size, but data init and dead-code resets set embed_sum to the code itself while
 // cluster_size is N / K, so at the next update every code is divided by N / K: with 400
 // residuals and 32 codes they shrink 12.5x, with the small config (256 residuals, 512 codes)
 // they double. embed_sum must be code * cluster_size there.
-TEST(QuantizerTest, DISABLED_UnusedCodesStayWhereTheyAre) {
+TEST(QuantizerTest, UnusedCodesStayWhereTheyAre) {
   torch::manual_seed(0);
   ResidualQuantizer q(TinyBottleneck());
   const torch::Tensor z = ClusteredData(400, 9);
   Train(q, z, 0);
   const torch::Tensor before = Codebooks(q)[0].clone();
+  // An update on 10 of the residuals: at least 22 of the 32 codes go unused.
   CodebookStatistics stats;
-  const torch::Tensor counts = Counts(q, z, q->layers(), &stats);
+  const torch::Tensor counts = Counts(q, z.narrow(0, 0, 10), q->layers(), &stats);
   q->ApplyUpdate(stats, Gen(1));
   const torch::Tensor after = Codebooks(q)[0];
   int checked = 0;
@@ -244,7 +245,7 @@ TEST(QuantizerTest, DISABLED_UnusedCodesStayWhereTheyAre) {
         << "unused code " << k << " moved from norm " << before[k].norm().item<double>() << " to "
         << after[k].norm().item<double>();
   }
-  EXPECT_GT(checked, 0);
+  EXPECT_GE(checked, 22);
   // Used codes move a little towards the mean of what they were assigned (decay 0.99).
   EXPECT_NEAR(after.norm(2, -1).mean().item<double>() / before.norm(2, -1).mean().item<double>(),
               1.0, 0.1);

@@ -306,10 +306,10 @@ TEST(CorpusTest, TheCacheGivesBackTheSameCorpus) {
   ExpectSameCorpus(*fresh, *rebuilt);
 }
 
-// BUG (train/corpus.cc, CacheKey): a clip enters the cache key by name and file size only,
+// Regression test of a fixed bug (train/corpus.cc, CacheKey): a clip enters the cache key by name and file size only,
 // so a BVH file edited in place to the same size (a value changed digit for digit) keeps
 // being served from the stale cache.
-TEST(CorpusTest, DISABLED_TheCacheNoticesAnEditedClip) {
+TEST(CorpusTest, TheCacheNoticesAnEditedClip) {
   ANYRIG_REQUIRE_TEXT_ENCODER();
   ScopedTempDir dir;
   CopyExamples(dir.File("clips"), {"fox_walk.bvh"});

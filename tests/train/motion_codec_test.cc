@@ -388,7 +388,7 @@ TEST_F(MotionCodecTest, LoadErrorsAndVaeModels) {
   EXPECT_EQ(codec_->model_hash(), codec_->model().Hash());
 }
 
-// BUG (see ConfigTest.DISABLED_OverlapMustBeAMultipleOfDownsample): with data.overlap 6 and
+// BUG (see ConfigTest.OverlapMustBeAMultipleOfDownsample): with data.overlap 6 and
 // downsample 4, MotionCodec::Windows starts a window at frame 10, and Tokenize stores that
 // window's token for frames [10, 14) as the token of frames [12, 16). Every token must be what
 // some window aligned to the token grid gives for its frames.

@@ -180,10 +180,10 @@ TEST_F(TrainerTest, AResumedRunEqualsAnUninterruptedOne) {
   for (size_t i = 0; i < lb.size(); ++i) EXPECT_EQ(lb[i].second, la[i + 1].second) << i;
 }
 
-// BUG (train/trainer.cc, TrainTokenizer): on --resume the loop runs to the *checkpoint's*
+// Regression test of a fixed bug (train/trainer.cc, TrainTokenizer): on --resume the loop runs to the *checkpoint's*
 // train.steps (cfg = model->config(), loaded from the checkpoint), so --steps (and --batch)
 // are ignored: a run trained for 3 steps and resumed with --steps 6 stops at once at step 3.
-TEST_F(TrainerTest, DISABLED_ResumingWithMoreStepsContinuesToThem) {
+TEST_F(TrainerTest, ResumingWithMoreStepsContinuesToThem) {
   Train(Options("straight", 6));
   Train(Options("resumed", 3));
   TrainTokenizerOptions more = Options("resumed", 6);
