@@ -48,6 +48,7 @@ struct DataConfig {
   double contact_height = 0.1; // contact thresholds, fractions of the rig height (features.h)
   double contact_speed = 0.5;
   double creature_share = 0.5; // fraction of the sampled rigs that are not human
+  bool root_travel = true;     // move the root of in-place creature loops (skeleton/root_travel.h)
 };
 
 struct LossConfig {

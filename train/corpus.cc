@@ -14,6 +14,7 @@
 #include "skeleton/feature_path.h"
 #include "skeleton/kinematics.h"
 #include "skeleton/resample.h"
+#include "skeleton/root_travel.h"
 #include "text/sentence_encoder.h"
 #include "tokenizer/hdf5_io.h"
 
@@ -103,7 +104,7 @@ std::string CacheKey(const std::vector<Selected>& clips, const tokenizer::DataCo
   std::ostringstream out;
   out.precision(17);
   out << "v" << kCacheVersion << " fps " << d.fps << " ch " << d.contact_height << " cs "
-      << d.contact_speed << " min " << d.min_frames << "\n";
+      << d.contact_speed << " min " << d.min_frames << " travel " << d.root_travel << "\n";
   for (const Selected& c : clips) {
     out << c.file << '|' << c.split << '|' << c.species << '|' << c.family << '|' << c.skeleton
         << '|' << FileStamp(c.path) << '|' << Join(c.captions) << "\n";
@@ -334,6 +335,14 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
     const RigProfile profile = ChooseRigProfile(*profiles, bvh->skeleton, c.skeleton);
     auto clip = EncodeClip(bvh->skeleton, *resampled, profile, c.path, feature_options);
     if (!clip.ok()) return clip.status();
+    if (data.root_travel && c.family != "human" &&
+        IsInPlaceLocomotion(clip->rig.skeleton, clip->canonical)) {
+      clip->canonical = AddRootTravel(clip->rig.skeleton, clip->canonical);
+      FeatureExtractor extractor(feature_options);
+      Status s = extractor.Extract(clip->rig.skeleton, clip->canonical, &clip->features);
+      if (!s.ok()) return s.WithPrefix(c.path);
+      ++corpus.travelled;
+    }
     const std::string rkey = RigKey(clip->rig.skeleton);
     auto found = rig_index.find(rkey);
     int ri;
@@ -365,7 +374,10 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
     out.features = torch::tensor(values).view({f.num_frames, f.num_joints, kDynamicFeatureDim});
     corpus.clips.push_back(std::move(out));
   }
-  if (options.verbose) std::cerr << "\n";
+  if (options.verbose) {
+    std::cerr << "\ncorpus: " << corpus.travelled
+              << " in-place creature loops given root travel from their stance feet\n";
+  }
   if (corpus.clips.empty()) return Status::Error("no usable clip (all too short or empty)");
   if (!options.cache.empty()) {
     Status s = WriteCache(options.cache, key, corpus);

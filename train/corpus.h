@@ -54,6 +54,7 @@ struct Corpus {
   std::vector<CorpusRig> rigs;
   std::vector<CorpusClip> clips;
   std::vector<std::string> skipped;  // "file: why" for clips left out (too short, ...)
+  int travelled = 0;  // in-place creature loops given root travel (data.root_travel)
 };
 
 struct CorpusOptions {
