@@ -1,26 +1,15 @@
 #include "tokenizer/config.h"
 
-#include <yaml-cpp/yaml.h>
-
-#include <functional>
-#include <set>
-#include <sstream>
-#include <variant>
 #include <vector>
 
 #include "skeleton/file_io.h"
+#include "tokenizer/config_fields.h"
 
 namespace anyrig::tokenizer {
 namespace {
 
-using FieldPtr = std::variant<int*, double*, bool*, std::string*>;
-struct Field {
-  std::string section, key;
-  FieldPtr ptr;
-};
-
 // Every field of the config, by section: the one table parsing and printing share.
-std::vector<Field> Fields(TokenizerConfig& c) {
+std::vector<ConfigField> Fields(TokenizerConfig& c) {
   ModelConfig& m = c.model;
   BottleneckConfig& b = c.bottleneck;
   DataConfig& d = c.data;
@@ -59,6 +48,7 @@ std::vector<Field> Fields(TokenizerConfig& c) {
       {"data", "contact_height", &d.contact_height},
       {"data", "contact_speed", &d.contact_speed},
       {"data", "creature_share", &d.creature_share},
+      {"data", "root_travel", &d.root_travel},
       {"loss", "rotation", &l.rotation},
       {"loss", "root", &l.root},
       {"loss", "translation", &l.translation},
@@ -82,33 +72,6 @@ std::vector<Field> Fields(TokenizerConfig& c) {
       {"train", "checkpoint_minutes", &t.checkpoint_minutes},
       {"train", "log_every", &t.log_every},
   };
-}
-
-Status ReadField(const YAML::Node& node, const Field& f, const std::string& where) {
-  try {
-    if (!node.IsScalar()) return Status::Error(where + ": expected a scalar");
-    if (auto* p = std::get_if<int*>(&f.ptr)) {
-      **p = node.as<int>();
-    } else if (auto* p = std::get_if<double*>(&f.ptr)) {
-      **p = node.as<double>();
-    } else if (auto* p = std::get_if<bool*>(&f.ptr)) {
-      **p = node.as<bool>();
-    } else {
-      *std::get<std::string*>(f.ptr) = node.as<std::string>();
-    }
-  } catch (const YAML::Exception&) {
-    return Status::Error(where + ": '" + node.Scalar() + "' is not of the expected type");
-  }
-  return Status::Ok();
-}
-
-std::string Number(double v) {
-  std::ostringstream out;
-  out.precision(17);
-  out << v;
-  std::string s = out.str();
-  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-  return s;
 }
 
 }  // namespace
@@ -173,47 +136,9 @@ Status TokenizerConfig::Validate() const {
 }
 
 Result<TokenizerConfig> ParseTokenizerConfig(const std::string& yaml, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml);
-  } catch (const YAML::Exception& e) {
-    return Status::Error(source + ": line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
   TokenizerConfig config;
-  if (!root.IsMap()) return Status::Error(source + ": expected a mapping of config sections");
-  std::vector<Field> fields = Fields(config);
-  std::set<std::string> sections;
-  for (const Field& f : fields) {
-    if (!f.section.empty()) sections.insert(f.section);
-  }
-  for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    const int line = kv.first.Mark().line + 1;
-    const std::string where = source + ":" + std::to_string(line) + ": " + key;
-    if (sections.count(key)) {
-      if (!kv.second.IsMap()) return Status::Error(where + ": expected a mapping");
-      for (const auto& inner : kv.second) {
-        const std::string sub = inner.first.as<std::string>();
-        const std::string sub_where =
-            source + ":" + std::to_string(inner.first.Mark().line + 1) + ": " + key + "." + sub;
-        const Field* found = nullptr;
-        for (const Field& f : fields) {
-          if (f.section == key && f.key == sub) found = &f;
-        }
-        if (found == nullptr) return Status::Error(sub_where + ": unknown key");
-        Status s = ReadField(inner.second, *found, sub_where);
-        if (!s.ok()) return s;
-      }
-      continue;
-    }
-    const Field* found = nullptr;
-    for (const Field& f : fields) {
-      if (f.section.empty() && f.key == key) found = &f;
-    }
-    if (found == nullptr) return Status::Error(where + ": unknown key");
-    Status s = ReadField(kv.second, *found, where);
-    if (!s.ok()) return s;
-  }
+  Status s = ParseConfigFields(yaml, source, Fields(config));
+  if (!s.ok()) return s;
   Status valid = config.Validate();
   if (!valid.ok()) return valid.WithPrefix(source);
   return config;
@@ -227,31 +152,7 @@ Result<TokenizerConfig> LoadTokenizerConfig(const std::string& path) {
 
 std::string TokenizerConfigToYaml(const TokenizerConfig& config) {
   TokenizerConfig copy = config;
-  std::ostringstream out;
-  std::string section = "#";
-  for (const Field& f : Fields(copy)) {
-    if (f.section != section) {
-      section = f.section;
-      if (!section.empty()) out << section << ":\n";
-    }
-    out << (section.empty() ? "" : "  ") << f.key << ": ";
-    if (auto* p = std::get_if<int*>(&f.ptr)) {
-      out << **p;
-    } else if (auto* p = std::get_if<double*>(&f.ptr)) {
-      out << Number(**p);
-    } else if (auto* p = std::get_if<bool*>(&f.ptr)) {
-      out << (**p ? "true" : "false");
-    } else {
-      out << '"';  // quoted, so any name reads back as the same string
-      for (char ch : *std::get<std::string*>(f.ptr)) {
-        if (ch == '"' || ch == '\\') out << '\\';
-        out << ch;
-      }
-      out << '"';
-    }
-    out << "\n";
-  }
-  return out.str();
+  return ConfigFieldsToYaml(Fields(copy));
 }
 
 }  // namespace anyrig::tokenizer

@@ -13,6 +13,7 @@
 
 #include "text/sentence_encoder.h"
 #include "tokenizer/model.h"
+#include "train/adam.h"
 #include "train/losses.h"
 #include "train/sampler.h"
 
@@ -22,62 +23,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double LearningRate(const tokenizer::TrainConfig& t, int64_t step) {
-  if (step < t.warmup_steps) return t.lr * (step + 1) / t.warmup_steps;
-  const double decayed = t.lr * std::pow(t.decay_per_1000, (step - t.warmup_steps) / 1000.0);
-  return std::max(decayed, t.lr * t.min_lr_ratio);
+  return WarmupDecayRate(t.lr, t.warmup_steps, t.decay_per_1000, t.min_lr_ratio, step);
 }
-
-// Adam with its moments by parameter name, so checkpoints hold them by name.
-class Adam {
- public:
-  Adam(tokenizer::SataNetwork& net, double beta1, double beta2) : b1_(beta1), b2_(beta2) {
-    for (const auto& p : net->named_parameters()) {
-      names_.push_back(p.key());
-      params_.push_back(p.value());
-      m_.push_back(torch::zeros_like(p.value()));
-      v_.push_back(torch::zeros_like(p.value()));
-    }
-  }
-  void Step(double lr, int64_t step) {
-    torch::NoGradGuard no_grad;
-    const double bc1 = 1 - std::pow(b1_, step + 1), bc2 = 1 - std::pow(b2_, step + 1);
-    for (size_t i = 0; i < params_.size(); ++i) {
-      const torch::Tensor& g = params_[i].grad();
-      if (!g.defined()) continue;
-      m_[i].mul_(b1_).add_(g, 1 - b1_);
-      v_[i].mul_(b2_).addcmul_(g, g, 1 - b2_);
-      const torch::Tensor denom = (v_[i] / bc2).sqrt_().add_(1e-8);
-      params_[i].addcdiv_(m_[i], denom, -lr / bc1);
-    }
-  }
-  void Save(tokenizer::TrainingState* s) const {
-    for (size_t i = 0; i < params_.size(); ++i) {
-      s->tensors["adam/m/" + names_[i]] = m_[i];
-      s->tensors["adam/v/" + names_[i]] = v_[i];
-    }
-  }
-  Status Load(const tokenizer::TrainingState& s) {
-    for (size_t i = 0; i < params_.size(); ++i) {
-      std::string key = names_[i];
-      for (char& c : key) {
-        if (c == '.') c = '/';
-      }
-      auto m = s.tensors.find("adam/m/" + key), v = s.tensors.find("adam/v/" + key);
-      if (m == s.tensors.end() || v == s.tensors.end() || m->second.sizes() != m_[i].sizes()) {
-        return Status::Error("checkpoint: Adam state of '" + names_[i] + "' missing or mis-shaped");
-      }
-      m_[i].copy_(m->second);
-      v_[i].copy_(v->second);
-    }
-    return Status::Ok();
-  }
-  const std::vector<torch::Tensor>& params() const { return params_; }
-
- private:
-  double b1_, b2_;
-  std::vector<std::string> names_;
-  std::vector<torch::Tensor> params_, m_, v_;
-};
 
 tokenizer::CodebookStatistics Merge(const std::vector<tokenizer::CodebookStatistics>& all) {
   tokenizer::CodebookStatistics out;
@@ -235,7 +182,7 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   const std::vector<SubBatch> val_batches =
       val_clips.empty() ? std::vector<SubBatch>{} : validation.Fixed(o.validation_clips);
 
-  Adam adam(model->network, cfg.train.adam_beta1, cfg.train.adam_beta2);
+  Adam adam(model->network->named_parameters(), cfg.train.adam_beta1, cfg.train.adam_beta2);
   if (resumed) {
     Status s = adam.Load(state);
     if (!s.ok()) return s.WithPrefix(checkpoint_path);
