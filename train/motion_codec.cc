@@ -111,17 +111,23 @@ std::vector<std::pair<int, int>> MotionCodec::Windows(int frames) const {
   return out;
 }
 
-torch::Tensor MotionCodec::PaddedInput(const PreparedClip& clip, int* padded_frames) const {
-  const DynamicFeatures& f = clip.features.features;
-  const int ds = model_->config().bottleneck.downsample;
-  const int T = f.num_frames, padded = (T + ds - 1) / ds * ds;
+namespace {
+torch::Tensor FeatureTensor(const DynamicFeatures& f) {
   std::vector<float> values(f.values.begin(), f.values.end());
-  torch::Tensor raw = torch::tensor(values).view({T, f.num_joints, kDynamicFeatureDim});
+  return torch::tensor(values).view({f.num_frames, f.num_joints, kDynamicFeatureDim});
+}
+}  // namespace
+
+torch::Tensor MotionCodec::PaddedInput(const torch::Tensor& features,
+                                       const tokenizer::RigTensors& rig, int* padded_frames) const {
+  const int ds = model_->config().bottleneck.downsample;
+  const int T = static_cast<int>(features.size(0)), padded = (T + ds - 1) / ds * ds;
+  torch::Tensor raw = features;
   if (padded > T) {  // hold the last frame
-    raw = torch::cat({raw, raw.narrow(0, T - 1, 1).expand({padded - T, f.num_joints, kDynamicFeatureDim})});
+    raw = torch::cat({raw, raw.narrow(0, T - 1, 1).expand({padded - T, raw.size(1), raw.size(2)})});
   }
   *padded_frames = padded;
-  return model_->NormalizeInput(raw.unsqueeze(0), clip.target.tensors);  // [1, Tp, J, 26]
+  return model_->NormalizeInput(raw.unsqueeze(0), rig);  // [1, Tp, J, 26]
 }
 
 torch::Tensor MotionCodec::Blend(const std::vector<torch::Tensor>& outputs,
@@ -153,12 +159,22 @@ torch::Tensor MotionCodec::Blend(const std::vector<torch::Tensor>& outputs,
 }
 
 Result<torch::Tensor> MotionCodec::Tokenize(const PreparedClip& clip) const {
+  return TokenizeFeatures(FeatureTensor(clip.features.features), clip.target.tensors);
+}
+
+Result<torch::Tensor> MotionCodec::TokenizeFeatures(const torch::Tensor& features,
+                                                    const tokenizer::RigTensors& rig) const {
   if (model_->config().bottleneck.kind != "rvq") {
     return Status::Error("this model has a VAE bottleneck: it makes no tokens");
   }
+  if (features.dim() != 3 || features.size(0) < 1 || features.size(1) != rig.num_joints ||
+      features.size(2) != kDynamicFeatureDim) {
+    return Status::Error("features: expected [T >= 1, " + std::to_string(rig.num_joints) + ", " +
+                         std::to_string(kDynamicFeatureDim) + "]");
+  }
   torch::NoGradGuard no_grad;
   int frames = 0;
-  const torch::Tensor input = PaddedInput(clip, &frames);
+  const torch::Tensor input = PaddedInput(features, rig, &frames);
   const int ds = model_->config().bottleneck.downsample;
   const auto windows = Windows(frames);
   const int Q = model_->config().bottleneck.layers;
@@ -172,7 +188,7 @@ Result<torch::Tensor> MotionCodec::Tokenize(const PreparedClip& clip) const {
     const int own_start = k == 0 ? 0 : mid(k - 1);
     const int own_end = k + 1 == windows.size() ? frames : mid(k);
     tokenizer::EncodeResult enc =
-        model_->network->Encode(input.narrow(1, s, len), clip.target.tensors);
+        model_->network->Encode(input.narrow(1, s, len), rig);
     const int64_t n = enc.latent.size(1);
     auto q = model_->network->quantizer()->forward(enc.latent.reshape({n, -1}), Q, false);
     const torch::Tensor ids = q.ids.to(torch::kInt);  // [n, Q]
@@ -216,7 +232,8 @@ torch::Tensor MotionCodec::ReconstructFeatures(const PreparedClip& clip,
                                                const PreparedRig& target) const {
   torch::NoGradGuard no_grad;
   int frames = 0;
-  const torch::Tensor input = PaddedInput(clip, &frames);
+  const torch::Tensor input =
+      PaddedInput(FeatureTensor(clip.features.features), clip.target.tensors, &frames);
   const auto windows = Windows(frames);
   const bool rvq = model_->config().bottleneck.kind == "rvq";
   std::vector<torch::Tensor> outputs;

@@ -72,6 +72,9 @@ class MotionCodec {
 
   // Tokens [ceil(T / downsample), layers] int32 of the clip's model-fps frames (rvq only).
   Result<torch::Tensor> Tokenize(const PreparedClip& clip) const;
+  // The same for raw F_m [T, J, 26] at the model's fps on a rig (a corpus clip).
+  Result<torch::Tensor> TokenizeFeatures(const torch::Tensor& features,
+                                         const tokenizer::RigTensors& rig) const;
   // Tokens -> normalised... -> raw 14-D output features [T, J, 14] on `target` at model fps.
   Result<torch::Tensor> DecodeTokens(const torch::Tensor& tokens, const PreparedRig& target) const;
   // Encode, quantise and decode window by window, cross-fading the outputs: [T, J, 14] raw.
@@ -93,7 +96,9 @@ class MotionCodec {
   std::vector<std::pair<int, int>> Windows(int frames) const;
   torch::Tensor Blend(const std::vector<torch::Tensor>& outputs,
                       const std::vector<std::pair<int, int>>& windows, int frames) const;
-  torch::Tensor PaddedInput(const PreparedClip& clip, int* padded_frames) const;
+  // Raw [T, J, 26] -> normalised [1, Tp, J, 26], Tp a multiple of the down-sampling.
+  torch::Tensor PaddedInput(const torch::Tensor& features, const tokenizer::RigTensors& rig,
+                            int* padded_frames) const;
 
   std::unique_ptr<tokenizer::TokenizerModel> model_;
   text::SentenceEncoder* encoder_;

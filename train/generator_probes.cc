@@ -1,0 +1,75 @@
+#include "train/generator_probes.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <vector>
+
+#include "skeleton/canonical.h"
+#include "skeleton/kinematics.h"
+
+namespace anyrig::train {
+namespace {
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// The (left, right) side pair whose names say hand, else wrist; (-1, -1) when there is none.
+std::pair<int, int> HandPair(const Skeleton& s) {
+  for (const char* word : {"hand", "wrist"}) {
+    for (const auto& [l, r] : FindSidePairs(s)) {
+      const std::string n = Lower(s.names[l]);
+      if (n.find(word) != std::string::npos && n.find("thumb") == std::string::npos &&
+          n.find("index") == std::string::npos && n.find("finger") == std::string::npos) {
+        return {l, r};
+      }
+    }
+  }
+  return {-1, -1};
+}
+
+}  // namespace
+
+Result<MotionProbe> MeasureMotion(const PreparedRig& rig, const Motion& motion) {
+  if (motion.num_frames < 2) return Status::Error(rig.name + ": fewer than 2 frames to measure");
+  if (motion.num_joints != rig.source.num_joints()) {
+    return Status::Error(rig.name + ": the motion does not fit the rig");
+  }
+  const Motion canonical = ToCanonical(rig.canonical, motion, rig.ground_level);
+  const Skeleton& s = rig.canonical.skeleton;
+  const WorldMotion w = ForwardKinematics(s, canonical);
+  const int T = w.num_frames;
+  const double seconds = (T - 1) / motion.fps;
+  MotionProbe p;
+  const Eigen::Vector3d d = w.position(T - 1, 0) - w.position(0, 0);
+  p.root_speed = std::hypot(d.x(), d.z()) / seconds;
+  std::vector<double> heights;
+  for (int t = 0; t < T; ++t) heights.push_back(w.position(t, 0).y());
+  std::vector<double> sorted = heights;
+  std::nth_element(sorted.begin(), sorted.begin() + T / 2, sorted.end());
+  p.root_lift = *std::max_element(heights.begin(), heights.end()) - sorted[T / 2];
+  const auto [left, right] = HandPair(s);
+  auto lift = [&](int j) {
+    double top = w.position(0, j).y();
+    for (int t = 0; t < T; ++t) top = std::max(top, w.position(t, j).y());
+    return top - w.position(0, j).y();
+  };
+  if (left >= 0) {
+    p.left_hand_lift = lift(left);
+    p.right_hand_lift = lift(right);
+  }
+  double angle = 0;
+  int n = 0;
+  for (int t = 0; t + 1 < T; ++t) {
+    for (int j = 1; j < s.num_joints(); ++j) {
+      angle += canonical.rotation(t, j).angularDistance(canonical.rotation(t + 1, j));
+      ++n;
+    }
+  }
+  p.joint_speed = n > 0 ? angle / n * motion.fps : 0;
+  return p;
+}
+
+}  // namespace anyrig::train

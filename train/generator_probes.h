@@ -1,0 +1,24 @@
+// Kinematic probes of generated motion (issue: "walks" moves the root at walking speed, "runs"
+// faster, "stands still" barely moves, "jumps" lifts the root, "raises the right hand" lifts
+// the right hand, "gallops" moves the joints faster than "stands idle"). Measured in the rig's
+// canonical form, so every rig is in heights and seconds.
+#pragma once
+
+#include "skeleton/skeleton.h"
+#include "skeleton/status.h"
+#include "train/motion_codec.h"
+
+namespace anyrig::train {
+
+struct MotionProbe {
+  double root_speed = 0;        // net ground travel of the root, heights per second
+  double root_lift = 0;         // highest root height minus its median, heights
+  double left_hand_lift = -1;   // highest minus first height of the left hand / wrist (-1: none)
+  double right_hand_lift = -1;
+  double joint_speed = 0;       // mean angular speed of the local rotations, rad/s
+};
+
+// `motion` is on rig.source (as MotionGenerator returns it).
+Result<MotionProbe> MeasureMotion(const PreparedRig& rig, const Motion& motion);
+
+}  // namespace anyrig::train

@@ -1,0 +1,503 @@
+#include "train/generator_trainer.h"
+
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include "generator/model.h"
+#include "generator/sampling.h"
+#include "skeleton/features.h"
+#include "text/sentence_encoder.h"
+#include "train/adam.h"
+#include "train/motion_codec.h"
+#include "train/sampler.h"
+#include "train/tokens_file.h"
+
+namespace anyrig::train {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace F = torch::nn::functional;
+
+std::string Fmt(double v, int p = 4) {
+  std::ostringstream o;
+  o << std::setprecision(p) << v;
+  return o.str();
+}
+
+// One training (or validation) batch, padded to its longest sequence.
+struct Batch {
+  torch::Tensor ids, masked_target;      // [B, S]: corrupted layer 0, targets (-100: no loss)
+  torch::Tensor tokens, residual_target; // [B, S, Q], [B, S] layer q (-100 at padding)
+  torch::Tensor q, pad, text, dropped;   // [B], [B, S] bool, [B, 512], [B] bool
+  torch::Tensor length_target;           // [B] class = tokens - 1
+  std::vector<int> rigs;                 // [B]
+};
+
+class BatchSampler {
+ public:
+  BatchSampler(const TokenCorpus& corpus, const std::vector<int>& items,
+               const generator::GeneratorConfig& cfg, int layers, int codebook_size)
+      : corpus_(corpus), items_(items), cfg_(cfg), layers_(layers), codes_(codebook_size) {
+    for (int i : items) {
+      const TokenSequence& s = corpus.sequences[i];
+      if (s.family == "human") {
+        humans_.push_back(i);
+      } else {
+        species_[s.species].push_back(i);
+      }
+    }
+    for (auto& kv : species_) species_names_.push_back(kv.first);
+  }
+
+  Batch Sample(uint64_t seed, int64_t step, int batch, bool train) const {
+    std::mt19937_64 rng(StepSeed(seed, step, 11));
+    std::uniform_real_distribution<double> u(0, 1);
+    const int crop = cfg_.train.crop_tokens;
+    struct Item {
+      int seq, caption, start, len, q;
+      bool dropped;
+      double r;
+    };
+    std::vector<Item> picked;
+    for (int b = 0; b < batch; ++b) {
+      int seq;
+      const bool creature = !species_names_.empty() &&
+                            (humans_.empty() || u(rng) < cfg_.train.creature_share);
+      if (creature) {
+        const auto& clips = species_.at(species_names_[rng() % species_names_.size()]);
+        seq = clips[rng() % clips.size()];
+      } else {
+        seq = humans_[rng() % humans_.size()];
+      }
+      const TokenSequence& s = corpus_.sequences[seq];
+      Item it;
+      it.seq = seq;
+      it.caption = s.captions.empty() ? -1 : s.captions[rng() % s.captions.size()];
+      const int n = static_cast<int>(s.tokens.size(0));
+      it.len = std::min(n, crop);
+      it.start = n > crop ? static_cast<int>(rng() % (n - crop + 1)) : 0;
+      it.q = 1 + static_cast<int>(rng() % (layers_ - 1));
+      it.dropped = it.caption < 0 || (train && u(rng) < cfg_.train.cond_drop);
+      it.r = u(rng);
+      picked.push_back(it);
+    }
+    int S = 0;
+    for (const Item& it : picked) S = std::max(S, it.len);
+    const int B = batch, Q = layers_, K = codes_;
+    Batch out;
+    out.ids = torch::full({B, S}, K + 1, torch::kLong);
+    out.masked_target = torch::full({B, S}, -100, torch::kLong);
+    out.tokens = torch::zeros({B, S, Q}, torch::kLong);
+    out.residual_target = torch::full({B, S}, -100, torch::kLong);
+    out.q = torch::zeros({B}, torch::kLong);
+    out.pad = torch::ones({B, S}, torch::kBool);
+    out.text = torch::zeros({B, corpus_.text.size(1)});
+    out.dropped = torch::zeros({B}, torch::kBool);
+    out.length_target = torch::zeros({B}, torch::kLong);
+    auto ids = out.ids.accessor<int64_t, 2>();
+    auto mt = out.masked_target.accessor<int64_t, 2>();
+    auto rt = out.residual_target.accessor<int64_t, 2>();
+    auto toks = out.tokens.accessor<int64_t, 3>();
+    auto pad = out.pad.accessor<bool, 2>();
+    for (int b = 0; b < B; ++b) {
+      const Item& it = picked[b];
+      const TokenSequence& s = corpus_.sequences[it.seq];
+      const auto src = s.tokens.accessor<int64_t, 2>();
+      const int m = generator::MaskedCount(it.len, it.r);
+      std::vector<int> order(it.len);
+      for (int k = 0; k < it.len; ++k) order[k] = k;
+      std::shuffle(order.begin(), order.end(), rng);
+      std::vector<bool> mask(it.len, false);
+      for (int k = 0; k < m; ++k) mask[order[k]] = true;
+      for (int t = 0; t < it.len; ++t) {
+        const int64_t id = src[it.start + t][0];
+        pad[b][t] = false;
+        for (int l = 0; l < Q; ++l) toks[b][t][l] = src[it.start + t][l];
+        rt[b][t] = src[it.start + t][it.q];
+        ids[b][t] = id;
+        if (mask[t]) {
+          mt[b][t] = id;
+          const double c = u(rng);  // BERT: 80% mask, 10% a random code, 10% unchanged
+          if (c < 0.8) {
+            ids[b][t] = K;
+          } else if (c < 0.9) {
+            ids[b][t] = static_cast<int64_t>(rng() % K);
+          }
+        }
+      }
+      out.q[b] = it.q;
+      out.dropped[b] = it.dropped;
+      if (it.caption >= 0) out.text[b] = corpus_.text[it.caption];
+      const int full = static_cast<int>(s.tokens.size(0));
+      out.length_target[b] = std::min(full, cfg_.model.max_tokens) - 1;
+      out.rigs.push_back(s.rig);
+    }
+    return out;
+  }
+
+ private:
+  const TokenCorpus& corpus_;
+  std::vector<int> items_;
+  const generator::GeneratorConfig& cfg_;
+  int layers_, codes_;
+  std::vector<int> humans_;
+  std::map<std::string, std::vector<int>> species_;
+  std::vector<std::string> species_names_;
+};
+
+struct StepResult {
+  torch::Tensor loss;
+  double masked_ce = 0, masked_acc = 0, residual_ce = 0, residual_acc = 0, length_ce = 0;
+};
+
+StepResult Forward(generator::GeneratorNetwork& net, const TokenCorpus& corpus, const Batch& b,
+                   double length_weight) {
+  // rig tokens once per rig of the batch
+  std::map<int, torch::Tensor> rig_tok;
+  std::vector<torch::Tensor> rows;
+  for (int r : b.rigs) {
+    auto it = rig_tok.find(r);
+    if (it == rig_tok.end()) it = rig_tok.emplace(r, net->RigToken(corpus.rigs[r])).first;
+    rows.push_back(it->second);
+  }
+  const torch::Tensor rig = torch::stack(rows);
+  const torch::Tensor text = net->TextToken(b.text, b.dropped);
+  const torch::Tensor ml = net->MaskedLogits(b.ids, text, rig, b.pad);
+  const torch::Tensor rl = net->ResidualLogits(b.tokens, b.q, text, rig, b.pad);
+  const torch::Tensor ll = net->LengthLogits(text, rig);
+  const int64_t K = ml.size(2);
+  StepResult r;
+  const torch::Tensor mce = F::cross_entropy(ml.reshape({-1, K}), b.masked_target.reshape(-1),
+                                             F::CrossEntropyFuncOptions().ignore_index(-100));
+  const torch::Tensor rce = F::cross_entropy(rl.reshape({-1, K}), b.residual_target.reshape(-1),
+                                             F::CrossEntropyFuncOptions().ignore_index(-100));
+  const torch::Tensor lce = F::cross_entropy(ll, b.length_target);
+  r.loss = mce + rce + length_weight * lce;
+  torch::NoGradGuard no_grad;
+  auto accuracy = [](const torch::Tensor& logits, const torch::Tensor& target) {
+    const torch::Tensor valid = target != -100;
+    const double n = valid.sum().item<double>();
+    return n > 0 ? ((logits.argmax(-1) == target) & valid).sum().item<double>() / n : 0.0;
+  };
+  r.masked_ce = mce.item<double>();
+  r.residual_ce = rce.item<double>();
+  r.length_ce = lce.item<double>();
+  r.masked_acc = accuracy(ml, b.masked_target);
+  r.residual_acc = accuracy(rl, b.residual_target);
+  return r;
+}
+
+}  // namespace
+
+bool IsLoop(const torch::Tensor& features, double tolerance) {
+  if (features.size(0) < 4) return false;
+  const torch::Tensor first = features[0].narrow(1, kFeatureQ, 6);
+  const torch::Tensor last = features[features.size(0) - 1].narrow(1, kFeatureQ, 6);
+  return (first - last).abs().mean().item<double>() < tolerance;
+}
+
+torch::Tensor RepeatLoop(const torch::Tensor& features, int frames) {
+  std::vector<torch::Tensor> parts = {features};
+  int64_t n = features.size(0);
+  const torch::Tensor cycle = features.narrow(0, 1, features.size(0) - 1);
+  while (n < frames) {
+    parts.push_back(cycle);
+    n += cycle.size(0);
+  }
+  return torch::cat(parts);
+}
+
+Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& corpus,
+                                     text::SentenceEncoder* encoder, double loop_seconds,
+                                     const std::string& cache, bool verbose) {
+  const tokenizer::TokenizerConfig& tc = codec.model().config();
+  TokenCorpus out;
+  for (const CorpusRig& rig : corpus.rigs) {
+    auto t = MakeRigTensors(rig, codec.model().stats(), tc.model.text_dim);
+    if (!t.ok()) return t.status();
+    out.rigs.push_back(std::move(t).value());
+    out.rig_names.push_back(rig.name);
+  }
+  // Cached tokens: the same tokenizer, the same clips in the same order.
+  std::vector<torch::Tensor> tokens(corpus.clips.size());
+  bool cached = false;
+  struct stat st;
+  if (!cache.empty() && stat(cache.c_str(), &st) == 0) {
+    auto file = ReadTokensFile(cache);
+    if (file.ok() && file->model_hash == codec.model_hash() &&
+        file->clips.size() == corpus.clips.size()) {
+      cached = true;
+      for (size_t i = 0; i < corpus.clips.size() && cached; ++i) {
+        cached = file->clips[i].source == corpus.clips[i].file;
+        tokens[i] = file->clips[i].tokens.to(torch::kLong);
+      }
+    }
+  }
+  const int loop_frames = static_cast<int>(std::ceil(loop_seconds * tc.data.fps));
+  std::vector<bool> looped(corpus.clips.size(), false);
+  for (size_t i = 0; i < corpus.clips.size(); ++i) {
+    const CorpusClip& c = corpus.clips[i];
+    looped[i] = c.family != "human" && c.frames() < loop_frames && IsLoop(c.features);
+  }
+  if (!cached) {
+    TokensFile file;
+    file.model_hash = codec.model_hash();
+    file.layers = tc.bottleneck.layers;
+    file.codebook_size = tc.bottleneck.codebook_size;
+    file.downsample = tc.bottleneck.downsample;
+    file.model_fps = tc.data.fps;
+    for (size_t i = 0; i < corpus.clips.size(); ++i) {
+      const CorpusClip& c = corpus.clips[i];
+      if (verbose && (i % 50 == 0 || i + 1 == corpus.clips.size())) {
+        std::cerr << "\rtokenizing the corpus: " << i + 1 << "/" << corpus.clips.size() << std::flush;
+      }
+      const torch::Tensor f = looped[i] ? RepeatLoop(c.features, loop_frames) : c.features;
+      auto t = codec.TokenizeFeatures(f, out.rigs[c.rig]);
+      if (!t.ok()) return t.status().WithPrefix(c.file);
+      tokens[i] = t->to(torch::kLong);
+      TokenClip tc_clip;
+      tc_clip.name = TokenGroupName(c.file);
+      tc_clip.source = c.file;
+      tc_clip.fps = c.source_fps;
+      tc_clip.frames = c.frames();
+      tc_clip.model_frames = f.size(0);
+      tc_clip.rig_hash = corpus.rigs[c.rig].key;
+      tc_clip.captions = c.captions;
+      tc_clip.tokens = *t;
+      file.clips.push_back(std::move(tc_clip));
+    }
+    if (verbose) std::cerr << "\n";
+    if (!cache.empty()) {
+      Status s = WriteTokensFile(cache, file);
+      if (!s.ok()) std::cerr << "token corpus: cache not written: " << s.message() << "\n";
+    }
+  }
+  std::map<std::string, int> caption_row;
+  for (size_t i = 0; i < corpus.clips.size(); ++i) {
+    const CorpusClip& c = corpus.clips[i];
+    TokenSequence s;
+    s.file = c.file;
+    s.species = c.species;
+    s.family = c.family;
+    s.split = c.split;
+    s.rig = c.rig;
+    s.tokens = tokens[i];
+    s.looped = looped[i];
+    for (const std::string& text : c.captions) {
+      auto [it, added] = caption_row.emplace(text, static_cast<int>(out.captions.size()));
+      if (added) out.captions.push_back(text);
+      s.captions.push_back(it->second);
+    }
+    out.sequences.push_back(std::move(s));
+  }
+  if (out.captions.empty()) {
+    out.text = torch::zeros({0, 512});
+  } else {
+    auto e = encoder->Embed(out.captions);
+    if (!e.ok()) return e.status().WithPrefix("captions");
+    out.text = torch::tensor(*e).view({static_cast<int64_t>(out.captions.size()), -1});
+  }
+  return out;
+}
+
+Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
+  text::SetTorchThreads(o.threads);
+  auto config = generator::LoadGeneratorConfig(o.config);
+  if (!config.ok()) return config.status();
+  if (o.batch > 0) config->train.batch = o.batch;
+  if (o.steps >= 0) config->train.steps = static_cast<int>(o.steps);
+  mkdir(o.out_dir.c_str(), 0755);
+  struct stat st;
+  if (stat(o.out_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    return Status::Error(o.out_dir + ": cannot create the output folder");
+  }
+  const std::string checkpoint_path = o.out_dir + "/checkpoint.h5";
+  const std::string model_path = o.out_dir + "/model.h5";
+  auto encoder = text::SentenceEncoder::Load(text::DefaultWeightsPath());
+  if (!encoder.ok()) return encoder.status().WithPrefix("sentence encoder");
+  const std::string tokenizer_path = o.tokenizer.empty() ? DefaultTokenizerPath() : o.tokenizer;
+  auto codec = MotionCodec::Load(tokenizer_path, encoder->get(), o.corpus.profiles_dir);
+  if (!codec.ok()) return codec.status();
+  const tokenizer::TokenizerConfig& tc = (*codec)->model().config();
+  if (tc.bottleneck.kind != "rvq") return Status::Error(tokenizer_path + ": not an RVQ tokenizer");
+
+  CorpusOptions corpus_options = o.corpus;
+  if (corpus_options.cache.empty()) corpus_options.cache = o.out_dir + "/corpus.h5";
+  corpus_options.verbose = !o.quiet;
+  if (!corpus_options.manifest.empty()) {
+    corpus_options.splits = {"train"};
+    if (!o.validation_split.empty()) corpus_options.splits.push_back(o.validation_split);
+  }
+  auto corpus = LoadCorpus(corpus_options, tc.data, encoder->get());
+  if (!corpus.ok()) return corpus.status();
+  std::ostringstream cache_name;
+  cache_name << o.out_dir << "/tokens_loop" << config->train.loop_seconds << ".h5";
+  auto tokens = BuildTokenCorpus(**codec, *corpus, encoder->get(), config->train.loop_seconds,
+                                 cache_name.str(), !o.quiet);
+  if (!tokens.ok()) return tokens.status();
+  std::vector<int> train_items, val_items;
+  int looped = 0;
+  for (size_t i = 0; i < tokens->sequences.size(); ++i) {
+    const TokenSequence& s = tokens->sequences[i];
+    looped += s.looped;
+    if (s.captions.empty()) continue;
+    if (s.split == "train") train_items.push_back(static_cast<int>(i));
+    if (s.split == o.validation_split) val_items.push_back(static_cast<int>(i));
+  }
+  if (train_items.empty()) return Status::Error("no training clip with a caption");
+
+  generator::TokenVocabulary vocabulary;
+  vocabulary.layers = tc.bottleneck.layers;
+  vocabulary.codebook_size = tc.bottleneck.codebook_size;
+  vocabulary.downsample = tc.bottleneck.downsample;
+  vocabulary.fps = tc.data.fps;
+  vocabulary.tokenizer_hash = (*codec)->model_hash();
+  std::unique_ptr<generator::GeneratorModel> model;
+  tokenizer::TrainingState state;
+  bool resumed = false;
+  if (o.resume && stat(checkpoint_path.c_str(), &st) == 0) {
+    auto loaded = generator::LoadGeneratorModel(checkpoint_path, &state);
+    if (!loaded.ok()) return loaded.status();
+    model = std::move(loaded).value();
+    resumed = true;
+  } else if (!o.init_from.empty()) {
+    auto loaded = generator::LoadGeneratorModel(o.init_from);
+    if (!loaded.ok()) return loaded.status();
+    generator::GeneratorConfig merged = (*loaded)->config();
+    merged.train = config->train;
+    model = std::make_unique<generator::GeneratorModel>(merged, vocabulary, o.seed);
+    torch::NoGradGuard no_grad;
+    auto src = (*loaded)->network->named_parameters(true);
+    for (auto& p : model->network->named_parameters(true)) p.value().copy_(src[p.key()]);
+  } else {
+    model = std::make_unique<generator::GeneratorModel>(*config, vocabulary, o.seed);
+  }
+  if (model->vocabulary().tokenizer_hash != vocabulary.tokenizer_hash ||
+      model->vocabulary().layers != vocabulary.layers ||
+      model->vocabulary().codebook_size != vocabulary.codebook_size) {
+    return Status::Error("the generator being continued was trained on the tokens of another "
+                         "tokenizer than " + tokenizer_path);
+  }
+  const generator::GeneratorConfig& cfg = model->config();
+  BatchSampler sampler(*tokens, train_items, cfg, vocabulary.layers, vocabulary.codebook_size);
+  BatchSampler validation(*tokens, val_items, cfg, vocabulary.layers, vocabulary.codebook_size);
+  Adam adam(model->network->named_parameters(), cfg.train.adam_beta1, cfg.train.adam_beta2);
+  if (resumed) {
+    Status s = adam.Load(state);
+    if (!s.ok()) return s.WithPrefix(checkpoint_path);
+  }
+  int64_t step = resumed ? state.step : 0;
+  const int64_t last = o.steps >= 0 ? o.steps : cfg.train.steps;
+  log << "train generator: config " << cfg.name << ", " << model->ParameterCount()
+      << " parameters, tokenizer " << tokenizer_path << " (" << vocabulary.tokenizer_hash << "), "
+      << train_items.size() << " training clips (" << looped << " creature loops repeated to "
+      << cfg.train.loop_seconds << " s), " << val_items.size() << " validation clips, "
+      << tokens->captions.size() << " captions, batch " << cfg.train.batch << ", steps " << step
+      << " -> " << last << ", seed " << o.seed << ", threads " << o.threads
+      << (resumed ? ", resumed" : "") << "\n" << std::flush;
+
+  auto save = [&](bool final_model) -> Status {
+    tokenizer::TrainingState s;
+    s.step = step;
+    adam.Save(&s);
+    Status ok = generator::SaveGeneratorModel(checkpoint_path, *model, &s);
+    if (ok.ok() && final_model) {
+      ok = generator::SaveGeneratorModel(model_path, *model, nullptr, o.half_model,
+                                         {{"trained_steps", std::to_string(step)}});
+    }
+    return ok;
+  };
+  const auto start = Clock::now();
+  auto last_checkpoint = start, window_clock = start;
+  double samples_since = 0, loss_acc = 0, mce = 0, macc = 0, rce = 0, racc = 0, lce = 0;
+  int acc_n = 0;
+  model->network->train();
+  while (step < last) {
+    const double lr = WarmupDecayRate(cfg.train.lr, cfg.train.warmup_steps,
+                                      cfg.train.decay_per_1000, cfg.train.min_lr_ratio, step);
+    const Batch batch = sampler.Sample(o.seed, step, cfg.train.batch, true);
+    torch::manual_seed(StepSeed(o.seed, step, 12));  // dropout
+    adam.ZeroGrad();
+    StepResult r = Forward(model->network, *tokens, batch, cfg.train.length_weight);
+    r.loss.backward();
+    const double loss = r.loss.item<double>();
+    if (!std::isfinite(loss)) {
+      return Status::Error("step " + std::to_string(step) + ": loss is not finite; stopping (the "
+                           "last checkpoint is kept)");
+    }
+    torch::nn::utils::clip_grad_norm_(adam.params(), cfg.train.grad_clip);
+    adam.Step(lr, step);
+    ++step;
+    samples_since += cfg.train.batch;
+    loss_acc += loss;
+    mce += r.masked_ce;
+    macc += r.masked_acc;
+    rce += r.residual_ce;
+    racc += r.residual_acc;
+    lce += r.length_ce;
+    ++acc_n;
+    const auto now = Clock::now();
+    if (step % cfg.train.log_every == 0 || step == last) {
+      const double secs = std::chrono::duration<double>(now - window_clock).count();
+      const double sps = samples_since / std::max(secs, 1e-9);
+      const double eta = (last - step) * cfg.train.batch / std::max(sps, 1e-9);
+      std::ostringstream line;
+      line << "step " << step << "/" << last << " loss " << Fmt(loss_acc / acc_n) << " masked "
+           << Fmt(mce / acc_n) << " acc " << Fmt(macc / acc_n, 3) << " residual "
+           << Fmt(rce / acc_n) << " acc " << Fmt(racc / acc_n, 3) << " length "
+           << Fmt(lce / acc_n) << " lr " << Fmt(lr, 3) << " | " << Fmt(sps, 3)
+           << " samples/s, ETA " << static_cast<int>(eta / 60) << " min";
+      log << line.str() << "\n" << std::flush;
+      if (!o.quiet) std::cerr << line.str() << "\n";
+      window_clock = now;
+      samples_since = loss_acc = mce = macc = rce = racc = lce = 0;
+      acc_n = 0;
+    }
+    if (!val_items.empty() && (step % cfg.train.validate_every == 0 || step == last)) {
+      torch::NoGradGuard no_grad;
+      model->network->eval();
+      double v[5] = {0, 0, 0, 0, 0};
+      const int rounds = 4;
+      for (int k = 0; k < rounds; ++k) {
+        const Batch vb = validation.Sample(o.seed, -1 - k, 64, false);
+        StepResult vr = Forward(model->network, *tokens, vb, cfg.train.length_weight);
+        v[0] += vr.masked_ce / rounds;
+        v[1] += vr.masked_acc / rounds;
+        v[2] += vr.residual_ce / rounds;
+        v[3] += vr.residual_acc / rounds;
+        v[4] += vr.length_ce / rounds;
+      }
+      model->network->train();
+      log << "validate step " << step << " masked " << Fmt(v[0]) << " acc " << Fmt(v[1], 3)
+          << " residual " << Fmt(v[2]) << " acc " << Fmt(v[3], 3) << " length " << Fmt(v[4])
+          << " (" << rounds * 64 << " " << o.validation_split << " samples)\n" << std::flush;
+    }
+    const double minutes = std::chrono::duration<double>(now - start).count() / 60.0;
+    const bool out_of_time = o.max_minutes > 0 && minutes >= o.max_minutes;
+    if (std::chrono::duration<double>(now - last_checkpoint).count() >=
+            cfg.train.checkpoint_minutes * 60.0 && !out_of_time && step < last) {
+      Status s = save(false);
+      if (!s.ok()) return s;
+      last_checkpoint = now;
+      log << "checkpoint step " << step << " -> " << checkpoint_path << "\n" << std::flush;
+    }
+    if (out_of_time) {
+      log << "time budget of " << o.max_minutes << " min used at step " << step << "\n";
+      break;
+    }
+  }
+  Status s = save(true);
+  if (!s.ok()) return s;
+  log << "done: step " << step << ", model " << model_path << "\n";
+  return Status::Ok();
+}
+
+}  // namespace anyrig::train

@@ -1,0 +1,79 @@
+// The generator's data and training loop (DESIGN.md section 5). The training clips are
+// tokenized once by the paired tokenizer into a cached token corpus (HDF5 token file beside
+// the run); creature loops are repeated to a few seconds so generation can ask for more than
+// one cycle (their in-place root already travels: skeleton/root_travel.h). A step draws a
+// batch of (clip, caption) pairs, half from creatures (species uniform), crops each, and
+// trains all three parts at once:
+//   masked transformer   cosine-scheduled masking with BERT corruption, CE on masked positions;
+//   residual transformer a random layer q in [1, Q), CE on every position;
+//   length estimator     CE on the clip's token count.
+// Captions are dropped to the null condition with probability train.cond_drop. Every draw is
+// a function of (seed, step), so --resume continues bit-for-bit.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "skeleton/status.h"
+#include "tokenizer/rig_tensors.h"
+#include "train/corpus.h"
+
+namespace anyrig::text {
+class SentenceEncoder;
+}
+
+namespace anyrig::train {
+
+class MotionCodec;
+
+struct TokenSequence {
+  std::string file, species, family, split;
+  int rig = -1;                 // index into TokenCorpus::rigs
+  torch::Tensor tokens;         // [T', Q] int64
+  std::vector<int> captions;    // rows of TokenCorpus::text
+  bool looped = false;          // a creature loop repeated to train.loop_seconds
+};
+
+struct TokenCorpus {
+  std::vector<tokenizer::RigTensors> rigs;
+  std::vector<std::string> rig_names;
+  std::vector<TokenSequence> sequences;
+  std::vector<std::string> captions;
+  torch::Tensor text;           // [captions, 512] sentence embeddings
+};
+
+// Tokens of every clip of `corpus` (read from `cache` when it holds this tokenizer's tokens of
+// the same clips; written there otherwise), with caption embeddings.
+Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& corpus,
+                                     text::SentenceEncoder* encoder, double loop_seconds,
+                                     const std::string& cache, bool verbose);
+
+// True when a creature clip's last frame repeats its first (local rotations within
+// `tolerance` of the 6D features): a loop.
+bool IsLoop(const torch::Tensor& features, double tolerance = 0.05);
+// A loop [T, J, 26] repeated (frames 1.. of each further cycle) to at least `frames` frames.
+torch::Tensor RepeatLoop(const torch::Tensor& features, int frames);
+
+struct TrainGeneratorOptions {
+  std::string config;           // configs/generator/<name>.yaml
+  std::string tokenizer;        // the paired tokenizer model (default models/tokenizer.h5)
+  std::string out_dir;
+  int64_t steps = -1;
+  int batch = -1;
+  uint64_t seed = 0;
+  bool resume = false;
+  std::string init_from;        // a generator model of the same shape and tokenizer
+  int threads = 2;
+  double max_minutes = 0;
+  CorpusOptions corpus;
+  std::string validation_split = "test";
+  bool half_model = false;
+  bool quiet = false;
+};
+
+Status TrainGenerator(const TrainGeneratorOptions& options, std::ostream& log);
+
+}  // namespace anyrig::train
