@@ -26,6 +26,7 @@
 #include "skeleton/kinematics.h"
 #include "skeleton/resample.h"
 #include "skeleton/rig_profile.h"
+#include "skeleton/root_travel.h"
 #include "skeleton/rotation.h"
 #include "skeleton/skeleton.h"
 
@@ -267,6 +268,9 @@ const std::vector<OptionSpec>& ConvertOptions() {
         {"--via-features", "", "",
          "pass the motion through canonical form and motion features and back\n" +
              std::string(27, ' ') + "(checks the feature inverse on this rig)"},
+        {"--root-travel", "", "",
+         "an in-place locomotion loop gets root travel from its stance feet\n" +
+             std::string(27, ' ') + "(as the training data does; other clips are kept)"},
     };
     for (OptionSpec& o : ProfileOptions()) v.push_back(o);
     return v;
@@ -291,9 +295,33 @@ Result<Motion> ThroughFeatures(const ParsedArgs& parsed, const Skeleton& skeleto
   return back;
 }
 
+// In-place loops (Quaternius) -> the root moves over the ground so the stance feet stay
+// planted (skeleton/root_travel.h); any other clip is returned as it is.
+Result<Motion> WithRootTravel(const ParsedArgs& parsed, const Skeleton& skeleton,
+                              const Motion& motion, const std::string& name) {
+  Result<RigProfile> profile = ChooseProfile(parsed, skeleton);
+  if (!profile.ok()) return profile.status();
+  Result<CanonicalRig> rig = MakeCanonicalRig(skeleton, motion, *profile);
+  if (!rig.ok()) return rig.status().WithPrefix(name);
+  const double ground = EstimateGroundLevel(*rig, motion);
+  const Motion canonical = ToCanonical(*rig, motion, ground);
+  if (!IsInPlaceLocomotion(rig->skeleton, canonical)) {
+    std::cerr << "root travel: " << name << " is not an in-place locomotion loop; kept as it is\n";
+    return motion;
+  }
+  const Motion moved = AddRootTravel(rig->skeleton, canonical);
+  const Motion folded = FoldedTrack(*rig, motion);
+  const int last = moved.num_frames - 1;
+  std::cerr << "root travel: " << name << " now travels "
+            << FormatNumber((moved.translation(last, 0) - moved.translation(0, 0)).norm() /
+                                (last / motion.fps), 3)
+            << " rig heights per second\n";
+  return FromCanonical(*rig, moved, ground, &folded);
+}
+
 void ConvertHelp(std::ostream& out) {
   out << "usage: anyrig bvh convert IN -o OUT [--fps N] [--order ZYX] [--portable] "
-         "[--via-features]\n\n"
+         "[--via-features] [--root-travel]\n\n"
          "Reads IN and writes it as OUT. By default the source layout (names, channel lists and\n"
          "orders, OFFSETs, End Sites) is kept, so OUT re-reads to the same joint positions.\n\n"
          "options:\n";
@@ -353,10 +381,12 @@ int RunConvert(const std::vector<std::string>& args) {
     return kExitInput;
   }
   PrintWarnings(*file);
-  const bool needs_motion = fps.has_value() || parsed.Has("--via-features");
+  const bool needs_motion =
+      fps.has_value() || parsed.Has("--via-features") || parsed.Has("--root-travel");
   if (needs_motion && file->motion.num_frames == 0) {
     std::cerr << "anyrig bvh convert: " << in << ": the file has no motion (Frames: 0); "
-              << (fps ? "--fps" : "--via-features") << " needs frames\n";
+              << (fps ? "--fps" : parsed.Has("--via-features") ? "--via-features" : "--root-travel")
+              << " needs frames\n";
     return kExitInput;
   }
   Motion motion = file->motion;
@@ -372,6 +402,14 @@ int RunConvert(const std::vector<std::string>& args) {
       std::cerr << "anyrig bvh convert: " << in << ": --fps " << *fps << " leaves no frames\n";
       return kExitInput;
     }
+  }
+  if (parsed.Has("--root-travel")) {
+    Result<Motion> moved = WithRootTravel(parsed, file->skeleton, motion, in);
+    if (!moved.ok()) {
+      std::cerr << "anyrig bvh convert: " << moved.status().message() << "\n";
+      return kExitInput;
+    }
+    motion = std::move(moved).value();
   }
   if (parsed.Has("--via-features")) {
     Result<Motion> through = ThroughFeatures(parsed, file->skeleton, motion, in);

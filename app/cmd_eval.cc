@@ -11,6 +11,7 @@
 
 #include "app/cli_args.h"
 #include "app/command.h"
+#include "app/eval_generator.h"
 #include "skeleton/bvh.h"
 #include "skeleton/file_io.h"
 #include "skeleton/manifest.h"
@@ -67,6 +68,7 @@ const std::vector<OptionSpec>& Options() {
 int RunEval(const std::vector<std::string>& args) {
   const char usage[] =
       "usage: anyrig eval tokenizer [--split test|zeroshot|cross] [options]\n"
+      "       anyrig eval generator [options] (kinematic probes and speed; see --help)\n"
       "  JR (rad), RT, JP (world path), JPL (facing frame), FS, GP (% of rig height; cm where\n"
       "  the unit is known)\n";
   if (args.size() < 2 || args[1] == "--help" || args[1] == "-h") {
@@ -74,8 +76,9 @@ int RunEval(const std::vector<std::string>& args) {
     anyrig::app::PrintOptions(std::cout, Options());
     return args.size() < 2 ? kExitUsage : 0;
   }
+  if (args[1] == "generator") return anyrig::app::RunEvalGenerator(args);
   if (args[1] != "tokenizer") {
-    std::cerr << "anyrig eval: unknown model '" << args[1] << "' (tokenizer)\n";
+    std::cerr << "anyrig eval: unknown model '" << args[1] << "' (tokenizer or generator)\n";
     return kExitUsage;
   }
   auto p = anyrig::app::ParseArgs(args, 2, Options());
@@ -219,6 +222,6 @@ int RunEval(const std::vector<std::string>& args) {
   return 0;
 }
 
-const anyrig::app::CommandRegistration kEval{"eval", "tokenizer metrics", RunEval};
+const anyrig::app::CommandRegistration kEval{"eval", "tokenizer metrics, generator probes", RunEval};
 
 }  // namespace

@@ -1,16 +1,23 @@
-// `anyrig train tokenizer` and `anyrig model info`: the training loop and model sizes.
+// `anyrig train tokenizer|generator` and `anyrig model info|export`: the training loops and
+// model sizes.
+#include <filesystem>
 #include <fstream>
+#include <map>
 #include <iostream>
 #include <string>
 #include <vector>
 
 #include "app/cli_args.h"
 #include "app/command.h"
+#include "generator/model.h"
 #include "text/sentence_encoder.h"
 #include "tokenizer/config.h"
+#include "tokenizer/hdf5_io.h"
 #include "tokenizer/model.h"
 #include "tokenizer/network.h"
 #include "train/corpus.h"
+#include "train/generator_trainer.h"
+#include "train/motion_codec.h"
 #include "train/trainer.h"
 
 namespace {
@@ -58,14 +65,124 @@ bool ParseInt(const ParsedArgs& p, const std::string& name, long long lo, long l
   return false;
 }
 
+// out_dir/train.log, appended, starting with the command line.
+bool OpenLog(const std::string& out_dir, const std::vector<std::string>& args,
+             const std::string& who, std::ofstream* log) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) {
+    std::cerr << who << ": cannot create " << out_dir << ": " << ec.message() << "\n";
+    return false;
+  }
+  const std::string path = out_dir + "/train.log";
+  log->open(path, std::ios::app);
+  if (!*log) {
+    std::cerr << who << ": cannot write " << path << "\n";
+    return false;
+  }
+  *log << "command:";
+  for (const std::string& a : args) *log << " " << a;
+  *log << "\n";
+  return true;
+}
+
+bool ParseMinutes(const ParsedArgs& p, const std::string& who, double* out) {
+  if (!p.Has("--max-minutes")) return true;
+  try {
+    size_t used = 0;
+    *out = std::stod(p.Get("--max-minutes"), &used);
+    if (used == p.Get("--max-minutes").size() && *out > 0) return true;
+  } catch (const std::exception&) {
+  }
+  std::cerr << who << ": --max-minutes needs a positive number\n";
+  return false;
+}
+
+const std::vector<OptionSpec>& TrainGeneratorOptions() {
+  static const std::vector<OptionSpec> specs = {
+      {"--config", "", "YAML", "generator config (required), e.g. configs/generator/small.yaml"},
+      {"--tokenizer", "", "MODEL", "the tokenizer whose tokens it learns (default " +
+                                       anyrig::train::DefaultTokenizerPath() + ")"},
+      {"--out", "", "DIR", "output folder: checkpoint.h5, model.h5, train.log (required)"},
+      {"--steps", "", "N", "total steps (default: the config's train.steps)"},
+      {"--batch", "", "B", "samples per step (default: the config's train.batch)"},
+      {"--seed", "", "S", "seed of the initial weights and of every random draw (default 0)"},
+      {"--resume", "", "", "continue from DIR/checkpoint.h5 (bit-for-bit)"},
+      {"--init-from", "", "MODEL", "start from this generator's weights"},
+      {"--threads", "", "T", "LibTorch threads (default 2)"},
+      {"--manifest", "", "FILE", "manifest.jsonl with captions (default " +
+                                     anyrig::train::DefaultManifest() + ")"},
+      {"--cache", "", "FILE", "feature cache (default DIR/corpus.h5)"},
+      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::train::DefaultProfilesDir() + ")"},
+      {"--max-minutes", "", "M", "stop with a checkpoint and model after M minutes"},
+      {"--validation-split", "", "S", "manifest split to validate on (default test; 'none')"},
+      {"--half", "", "", "write model.h5 with float16 weights"},
+      {"--quiet", "", "", "no progress lines on stderr"},
+  };
+  return specs;
+}
+
+int RunTrainGenerator(const std::vector<std::string>& args) {
+  const char who[] = "anyrig train generator";
+  auto parsed = anyrig::app::ParseArgs(args, 2, TrainGeneratorOptions());
+  if (!parsed.ok()) {
+    std::cerr << who << ": " << parsed.status().message() << "\n";
+    return kExitUsage;
+  }
+  if (parsed->help) {
+    std::cout << "usage: anyrig train generator --config C --out DIR [options]\n\noptions:\n";
+    anyrig::app::PrintOptions(std::cout, TrainGeneratorOptions());
+    return 0;
+  }
+  if (!parsed->Has("--config") || !parsed->Has("--out")) {
+    std::cerr << who << ": --config and --out are required\n";
+    return kExitUsage;
+  }
+  anyrig::train::TrainGeneratorOptions o;
+  o.config = parsed->Get("--config");
+  o.tokenizer = parsed->Get("--tokenizer");
+  o.out_dir = parsed->Get("--out");
+  long long steps = -1, batch = -1, seed = 0, threads = 2;
+  if (!ParseInt(*parsed, "--steps", 0, &steps) || !ParseInt(*parsed, "--batch", 1, &batch) ||
+      !ParseInt(*parsed, "--seed", 0, &seed) || !ParseInt(*parsed, "--threads", 1, &threads) ||
+      !ParseMinutes(*parsed, who, &o.max_minutes)) {
+    return kExitUsage;
+  }
+  o.steps = steps;
+  o.batch = static_cast<int>(batch);
+  o.seed = static_cast<uint64_t>(seed);
+  o.threads = static_cast<int>(threads);
+  o.resume = parsed->Has("--resume");
+  o.init_from = parsed->Get("--init-from");
+  o.half_model = parsed->Has("--half");
+  o.quiet = parsed->Has("--quiet");
+  o.corpus.manifest = parsed->Get("--manifest", anyrig::train::DefaultManifest());
+  const std::string vs = parsed->Get("--validation-split", "test");
+  o.validation_split = vs == "none" ? "" : vs;
+  o.corpus.cache = parsed->Get("--cache");
+  o.corpus.profiles_dir = parsed->Get("--profiles");
+  std::ofstream log;
+  if (!OpenLog(o.out_dir, args, who, &log)) return kExitInput;
+  const anyrig::Status s = anyrig::train::TrainGenerator(o, log);
+  if (!s.ok()) {
+    log << "error: " << s.message() << "\n";
+    std::cerr << who << ": " << s.message() << "\n";
+    return kExitInput;
+  }
+  return 0;
+}
+
 int RunTrain(const std::vector<std::string>& args) {
   if (args.size() < 2 || args[1] == "--help" || args[1] == "-h") {
-    std::cout << "usage: anyrig train tokenizer --config C --out DIR [options]\n\noptions:\n";
+    std::cout << "usage: anyrig train tokenizer --config C --out DIR [options]\n"
+                 "       anyrig train generator --config C --out DIR [options] (see --help)\n\n"
+                 "tokenizer options:\n";
     anyrig::app::PrintOptions(std::cout, TrainOptions());
     return args.size() < 2 ? kExitUsage : 0;
   }
+  if (args[1] == "generator") return RunTrainGenerator(args);
   if (args[1] != "tokenizer") {
-    std::cerr << "anyrig train: unknown model '" << args[1] << "' (tokenizer)\n";
+    std::cerr << "anyrig train: unknown model '" << args[1] << "' (tokenizer or generator)\n";
     return kExitUsage;
   }
   auto parsed = anyrig::app::ParseArgs(args, 2, TrainOptions());
@@ -98,14 +215,7 @@ int RunTrain(const std::vector<std::string>& args) {
   o.init_from = parsed->Get("--init-from");
   o.half_model = parsed->Has("--half");
   o.quiet = parsed->Has("--quiet");
-  if (parsed->Has("--max-minutes")) {
-    try {
-      o.max_minutes = std::stod(parsed->Get("--max-minutes"));
-    } catch (const std::exception&) {
-      std::cerr << "anyrig train tokenizer: --max-minutes needs a number\n";
-      return kExitUsage;
-    }
-  }
+  if (!ParseMinutes(*parsed, "anyrig train tokenizer", &o.max_minutes)) return kExitUsage;
   if (parsed->Has("--data")) {
     o.corpus.folder = parsed->Get("--data");
     o.validation_split = "";
@@ -119,24 +229,8 @@ int RunTrain(const std::vector<std::string>& args) {
   }
   o.corpus.cache = parsed->Get("--cache");
   o.corpus.profiles_dir = parsed->Get("--profiles");
-  const std::string log_path = o.out_dir + "/train.log";
   std::ofstream log;
-  {
-    anyrig::Status made = anyrig::Status::Ok();
-    std::string cmd = "mkdir -p '" + o.out_dir + "'";
-    if (std::system(cmd.c_str()) != 0) {
-      std::cerr << "anyrig train tokenizer: cannot create " << o.out_dir << "\n";
-      return kExitInput;
-    }
-  }
-  log.open(log_path, std::ios::app);
-  if (!log) {
-    std::cerr << "anyrig train tokenizer: cannot write " << log_path << "\n";
-    return kExitInput;
-  }
-  log << "command:";
-  for (const std::string& a : args) log << " " << a;
-  log << "\n";
+  if (!OpenLog(o.out_dir, args, "anyrig train tokenizer", &log)) return kExitInput;
   const anyrig::Status s = anyrig::train::TrainTokenizer(o, log);
   if (!s.ok()) {
     log << "error: " << s.message() << "\n";
@@ -173,6 +267,63 @@ int RunExport(const std::vector<std::string>& args) {
   return 0;
 }
 
+// A generator config (it has model.residual_layers) or model file (format anyrig-generator).
+bool IsGenerator(const std::string& path) {
+  if (path.size() > 3 && path.substr(path.size() - 3) == ".h5") {
+    auto r = anyrig::tokenizer::Hdf5Reader::Open(path);
+    if (!r.ok()) return false;
+    auto format = (*r)->ReadString("", "format");
+    return format.ok() && *format == "anyrig-generator";
+  }
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.find("residual_layers:") != std::string::npos) return true;
+  }
+  return false;
+}
+
+int GeneratorInfo(const std::string& path) {
+  std::unique_ptr<anyrig::generator::GeneratorModel> model;
+  if (path.size() > 3 && path.substr(path.size() - 3) == ".h5") {
+    auto m = anyrig::generator::LoadGeneratorModel(path);
+    if (!m.ok()) {
+      std::cerr << "anyrig model info: " << m.status().message() << "\n";
+      return kExitInput;
+    }
+    model = std::move(m).value();
+  } else {
+    auto c = anyrig::generator::LoadGeneratorConfig(path);
+    if (!c.ok()) {
+      std::cerr << "anyrig model info: " << c.status().message() << "\n";
+      return kExitInput;
+    }
+    model = std::make_unique<anyrig::generator::GeneratorModel>(
+        *c, anyrig::generator::TokenVocabulary{}, 0);
+  }
+  std::map<std::string, int64_t> parts;
+  for (const auto& p : model->network->named_parameters(true)) {
+    const std::string& k = p.key();
+    std::string part = "other";
+    if (k.rfind("masked", 0) == 0 || k.rfind("token_embedding", 0) == 0) part = "masked_transformer";
+    if (k.rfind("residual", 0) == 0 || k.rfind("layer_", 0) == 0) part = "residual_transformer";
+    if (k.rfind("rig_", 0) == 0) part = "rig_encoder";
+    if (k.rfind("text_proj", 0) == 0 || k == "null_text") part = "text_projection";
+    if (k.rfind("length_head", 0) == 0) part = "length_estimator";
+    parts[part] += p.value().numel();
+  }
+  const auto& v = model->vocabulary();
+  std::cout << "config: " << model->config().name << "\n"
+            << "kind: generator\n"
+            << "width: " << model->config().model.width << "\n"
+            << "parameters: " << model->ParameterCount() << "\n";
+  for (const auto& [k, n] : parts) std::cout << "parameters_" << k << ": " << n << "\n";
+  std::cout << "vocabulary: " << v.layers << " x " << v.codebook_size << " codes, "
+            << v.fps / v.downsample << " tokens/s\n";
+  if (!v.tokenizer_hash.empty()) std::cout << "tokenizer_hash: " << v.tokenizer_hash << "\n";
+  return 0;
+}
+
 int RunModel(const std::vector<std::string>& args) {
   if (args.size() >= 2 && args[1] == "export") return RunExport(args);
   if (args.size() < 3 || args[1] != "info") {
@@ -194,6 +345,7 @@ int RunModel(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   const std::string path = parsed->positional[0];
+  if (IsGenerator(path)) return GeneratorInfo(path);
   anyrig::tokenizer::TokenizerConfig config;
   std::unique_ptr<anyrig::tokenizer::TokenizerModel> model;
   const bool is_yaml = path.size() > 5 && (path.substr(path.size() - 5) == ".yaml" ||
@@ -239,7 +391,8 @@ int RunModel(const std::vector<std::string>& args) {
   return 0;
 }
 
-const anyrig::app::CommandRegistration kTrain{"train", "train the tokenizer", RunTrain};
+const anyrig::app::CommandRegistration kTrain{"train", "train the tokenizer or the generator",
+                                              RunTrain};
 const anyrig::app::CommandRegistration kModel{"model", "model sizes: parameters, GFLOP per window",
                                               RunModel};
 

@@ -64,7 +64,7 @@ int RunInTorchModule(const std::vector<std::string>& args) {
 
 const CommandRegistration kText{"text", "sentence encoder: embed text, token ids, similarity",
                                 RunInTorchModule};
-const CommandRegistration kTrain{"train", "train the tokenizer on a manifest or a folder of BVH files",
+const CommandRegistration kTrain{"train", "train the tokenizer or the generator",
                                  RunInTorchModule};
 const CommandRegistration kModel{"model", "model sizes: parameters, GFLOP per window",
                                  RunInTorchModule};
@@ -76,8 +76,10 @@ const CommandRegistration kReconstruct{"reconstruct", "BVH -> tokens -> BVH on t
                                        RunInTorchModule};
 const CommandRegistration kRetarget{"retarget", "motion of one rig onto another (any species)",
                                     RunInTorchModule};
-const CommandRegistration kEval{"eval", "metrics of the tokenizer on a manifest split",
+const CommandRegistration kEval{"eval", "tokenizer metrics; generator probes and speed",
                                 RunInTorchModule};
+const CommandRegistration kGenerate{"generate", "text -> motion on any rig (\"a fox gallops\")",
+                                    RunInTorchModule};
 const CommandRegistration kBench{"bench", "training and tokenization throughput", RunInTorchModule};
 
 }  // namespace

@@ -1,12 +1,26 @@
 #!/usr/bin/env bash
-# The main job on the shipped examples: what anyrig can do end to end today (until a generator
-# ships): the shipped tokenizer (models/tokenizer.h5) tokenizes, reconstructs and retargets
-# motion between species; every example rig goes through canonical form and motion features
-# and back, with its joint descriptions, a sentence embedding, and pictures. Outputs: out/.
+# The main job on the shipped models: text -> motion on a human, a quadruped and a species
+# never seen in training (the spider), rendered as a contact sheet, a video and a web page
+# (out/generated*). Then the tokenizer on its own (tokens, reconstruction, retargeting between
+# species) and every example rig through canonical form and motion features and back, with its
+# joint descriptions and a sentence embedding. Outputs: out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 A=build/app/anyrig
 mkdir -p out
+# Text to motion with models/generator.h5 and its tokenizer models/tokenizer.h5.
+if [ -f models/generator.h5 ] && [ -f models/tokenizer.h5 ]; then
+  mkdir -p out/generated
+  "$A" generate --prompts examples/prompts.txt --seed 1
+  G=out/generated
+  "$A" render $G/person_walks.bvh $G/person_runs_cmu.bvh $G/person_jumps_accad.bvh \
+    $G/fox_gallops.bvh $G/fox_idle.bvh $G/spider_walks.bvh $G/trex_walks.bvh \
+    -o out/generated.png --title "anyrig generate: examples/prompts.txt"
+  "$A" render $G/person_walks.bvh $G/fox_gallops.bvh $G/spider_walks.bvh -o out/generated.mp4 \
+    --label "a person walks forward" --label "a fox gallops" --label "a spider walks (zero-shot)" \
+    --title "anyrig generate"
+  "$A" view $G/*.bvh -o out/generated.html
+fi
 for f in examples/rigs/*.bvh; do
   name=$(basename "$f" .bvh)
   "$A" bvh info "$f"

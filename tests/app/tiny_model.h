@@ -98,4 +98,29 @@ inline std::string TinyModel(int seed = 0) {
   return models[seed];
 }
 
+// model.h5 of `anyrig train generator` with the tiny config, 2 steps, on the tokens of
+// TinyModel(0), from a captioned manifest of the fox and the CMU walk; once per process.
+inline std::string TinyGenerator() {
+  static ScratchDir dir;
+  static std::string model;
+  if (!model.empty()) return model;
+  const std::string data = dir.File("data");
+  std::system(("mkdir -p '" + data + "' && cp '" + ExampleRigPath("fox_walk.bvh") + "' '" +
+               ExampleRigPath("human_cmu_walk.bvh") + "' '" + data + "/'")
+                  .c_str());
+  std::ofstream(data + "/manifest.jsonl")
+      << R"({"file": "fox_walk.bvh", "species": "fox", "family": "quadruped", "captions": ["a fox walks"], "split": "train"})"
+      << "\n"
+      << R"({"file": "human_cmu_walk.bvh", "species": "human", "family": "human", "captions": ["a man walks"], "split": "train"})"
+      << "\n";
+  const RunResult r = dir.Run(
+      {"train", "generator", "--config",
+       std::string(ANYRIG_SOURCE_DIR) + "/configs/generator/tiny.yaml", "--tokenizer",
+       TinyModel(0), "--manifest", data + "/manifest.jsonl", "--out", dir.File("gen"), "--steps",
+       "2", "--threads", "1", "--validation-split", "none", "--quiet"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  model = dir.File("gen/model.h5");
+  return model;
+}
+
 }  // namespace anyrig::testing_support
