@@ -263,6 +263,28 @@ TEST_F(CmdBvhTest, ConvertViaFeaturesKeepsTheMotion) {
   }
 }
 
+TEST_F(CmdBvhTest, ConvertRootTravelMovesAnInPlaceLoopOnly) {
+  const std::string out = dir_ + "/travel.bvh";
+  const RunResult r = Run({"bvh", "convert", Rig("fox_walk.bvh"), "-o", out, "--root-travel"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("now travels"), std::string::npos) << r.err;
+  auto in = ReadBvhFile(Rig("fox_walk.bvh"));
+  auto moved = ReadBvhFile(out);
+  ASSERT_TRUE(in.ok() && moved.ok());
+  const WorldMotion a = ForwardKinematics(in->skeleton, in->motion);
+  const WorldMotion b = ForwardKinematics(moved->skeleton, moved->motion);
+  const int last = a.num_frames - 1;
+  const double before = (a.position(last, 0) - a.position(0, 0)).norm();
+  const double after = (b.position(last, 0) - b.position(0, 0)).norm();
+  EXPECT_GT(after, before + 0.5 * 2.06) << "half of the fox rig's height (2.06 units) at least";
+  // a captured walk already travels: kept as it is
+  const RunResult kept =
+      Run({"bvh", "convert", Rig("human_bandai_walk.bvh"), "-o", out, "--root-travel"});
+  ASSERT_EQ(kept.exit_code, 0) << kept.err;
+  EXPECT_NE(kept.err.find("not an in-place locomotion loop"), std::string::npos) << kept.err;
+  EXPECT_LT(FileWorldError(Rig("human_bandai_walk.bvh"), out), 1e-5);
+}
+
 TEST_F(CmdBvhTest, ConvertResamplesToFps) {
   const std::string out = dir_ + "/c20.bvh";
   const RunResult r = Run({"bvh", "convert", Rig("human_cmu_walk.bvh"), "-o", out, "--fps", "20"});
