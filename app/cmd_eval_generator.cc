@@ -12,12 +12,15 @@
 
 #include "app/cli_args.h"
 #include "app/eval_generator.h"
+#include "generator/sampling.h"
 #include "skeleton/bvh.h"
 #include "skeleton/file_io.h"
 #include "text/sentence_encoder.h"
 #include "train/generator_probes.h"
+#include "train/generator_trainer.h"
 #include "train/motion_codec.h"
 #include "train/motion_generator.h"
+#include "train/text_motion_evaluator.h"
 
 namespace anyrig::app {
 namespace {
@@ -51,6 +54,126 @@ struct Probes {
   Stat speed, lift, left, right, joints;
 };
 
+// The metrics table: real test motion, the generator (over `repeats` seeds, 95% interval)
+// and the retrieval baseline (the training clip of the nearest caption), scored by an
+// evaluator trained here on the training clips.
+Status Metrics(const train::MotionCodec& codec, const train::MotionGenerator& gen,
+               text::SentenceEncoder* encoder, const std::string& cache, int repeats, int steps,
+               std::ostream& md) {
+  train::CorpusOptions co;
+  co.manifest = train::DefaultManifest();
+  co.splits = {"train", "test"};
+  co.cache = cache;
+  co.verbose = false;
+  auto corpus = train::LoadCorpus(co, codec.model().config().data, encoder);
+  if (!corpus.ok()) return corpus.status();
+  auto tokens = train::BuildTokenCorpus(codec, *corpus, encoder,
+                                        gen.model().config().train.loop_seconds, "", false);
+  if (!tokens.ok()) return tokens.status();
+  train::EvaluatorOptions eo;
+  eo.steps = steps;
+  std::ostringstream log;
+  auto evaluator = train::TextMotionEvaluator::Train(*tokens, codec, eo, log);
+  std::vector<int> test, train_items;
+  for (size_t i = 0; i < tokens->sequences.size(); ++i) {
+    const auto& s = tokens->sequences[i];
+    if (s.captions.empty()) continue;
+    (s.split == "test" ? test : train_items).push_back(static_cast<int>(i));
+  }
+  if (test.size() < 4) return Status::Error("the test split has too few captioned clips");
+  std::vector<torch::Tensor> real, retrieved;
+  std::vector<torch::Tensor> text_rows;
+  for (int i : test) {
+    const auto& s = tokens->sequences[i];
+    real.push_back(s.tokens);
+    text_rows.push_back(tokens->text[s.captions[0]]);
+    // retrieval baseline: the training clip whose caption is nearest (cosine of the sentence
+    // embeddings) to this test caption
+    double best = -2;
+    int best_item = train_items[0];
+    for (int j : train_items) {
+      for (int c : tokens->sequences[j].captions) {
+        const double cos = torch::dot(tokens->text[c], text_rows.back()).item<double>();
+        if (cos > best) best = cos, best_item = j;
+      }
+    }
+    retrieved.push_back(tokens->sequences[best_item].tokens);
+  }
+  const torch::Tensor text = torch::stack(text_rows);
+  auto& net = const_cast<generator::GeneratorModel&>(gen.model()).network;
+  const auto& sc = gen.model().config().sample;
+  // real: the two halves of the test set against each other for FID (its noise floor)
+  Stat r1, r2, r3, fid, mm, div;
+  Stat g1, g2, g3, gfid, gmm, gdiv, mmod;
+  for (int rep = 0; rep < repeats; ++rep) {
+    train::GenerationScores real_s = train::ScoreMotions(*evaluator, real, text, real, 100 + rep);
+    std::vector<torch::Tensor> half1, half2;
+    for (size_t k = 0; k < real.size(); ++k) (k % 2 == 0 ? half1 : half2).push_back(real[k]);
+    {
+      torch::NoGradGuard no_grad;
+      real_s.fid = train::FrechetDistance(evaluator->EmbedMotion(half1), evaluator->EmbedMotion(half2));
+    }
+    r1.v.push_back(real_s.r1), r2.v.push_back(real_s.r2), r3.v.push_back(real_s.r3);
+    fid.v.push_back(real_s.fid), mm.v.push_back(real_s.mm_dist), div.v.push_back(real_s.diversity);
+    std::vector<torch::Tensor> generated;
+    for (size_t k = 0; k < test.size(); ++k) {
+      const auto& s = tokens->sequences[test[k]];
+      generator::SampleOptions o;
+      o.steps = sc.steps, o.cfg = sc.cfg, o.temperature = sc.temperature, o.top_k = sc.top_k;
+      o.seed = static_cast<uint64_t>(rep * 100003 + k);
+      generated.push_back(generator::SampleTokens(net, text[k], tokens->rigs[s.rig],
+                                                  static_cast<int>(s.tokens.size(0)), o)
+                              .to(torch::kLong));
+    }
+    const train::GenerationScores g = train::ScoreMotions(*evaluator, generated, text, real, 200 + rep);
+    g1.v.push_back(g.r1), g2.v.push_back(g.r2), g3.v.push_back(g.r3);
+    gfid.v.push_back(g.fid), gmm.v.push_back(g.mm_dist), gdiv.v.push_back(g.diversity);
+    // multimodality: 10 captions x 5 generations each, mean distance between pairs
+    double mdist = 0;
+    int pairs = 0;
+    for (size_t k = 0; k < std::min<size_t>(10, test.size()); ++k) {
+      const auto& s = tokens->sequences[test[k]];
+      std::vector<torch::Tensor> many;
+      for (int j = 0; j < 5; ++j) {
+        generator::SampleOptions o;
+        o.steps = sc.steps, o.cfg = sc.cfg, o.temperature = sc.temperature, o.top_k = sc.top_k;
+        o.seed = static_cast<uint64_t>(rep * 1000003 + k * 10 + j + 7);
+        many.push_back(generator::SampleTokens(net, text[k], tokens->rigs[s.rig],
+                                               static_cast<int>(s.tokens.size(0)), o).to(torch::kLong));
+      }
+      torch::NoGradGuard no_grad;
+      const torch::Tensor e = evaluator->EmbedMotion(many);
+      for (int a = 0; a < 5; ++a) {
+        for (int b = a + 1; b < 5; ++b) mdist += (e[a] - e[b]).norm().item<double>(), ++pairs;
+      }
+    }
+    mmod.v.push_back(mdist / std::max(1, pairs));
+  }
+  const train::GenerationScores base = train::ScoreMotions(*evaluator, retrieved, text, real, 300);
+  auto ci = [&](const Stat& x, int d = 3) {
+    return F(x.mean(), d) + " ± " + F(1.96 * x.sd() / std::sqrt(static_cast<double>(x.v.size())), d);
+  };
+  md << "\nText-motion metrics on the test split (" << test.size() << " clips, each with its first "
+     << "caption), scored by the project's evaluator (contrastive; a 2-block transformer over the "
+     << "tokenizer's quantised latents and an MLP over the sentence embedding, 64-D, trained "
+     << steps << " steps on the training clips here; " << repeats << " runs, mean ± 95% interval; "
+     << "R-precision over pools of 32):\n\n"
+     << "| motion | R-precision top-1 | top-2 | top-3 | FID | MM-Dist | diversity | multimodality |\n"
+     << "|---|---|---|---|---|---|---|---|\n"
+     << "| real test motion | " << ci(r1) << " | " << ci(r2) << " | " << ci(r3) << " | " << ci(fid)
+     << " (half vs half) | " << ci(mm) << " | " << ci(div) << " | - |\n"
+     << "| generator | " << ci(g1) << " | " << ci(g2) << " | " << ci(g3) << " | " << ci(gfid)
+     << " | " << ci(gmm) << " | " << ci(gdiv) << " | " << ci(mmod) << " |\n"
+     << "| retrieval baseline (training clip of the nearest caption) | " << F(base.r1, 3) << " | "
+     << F(base.r2, 3) << " | " << F(base.r3, 3) << " | " << F(base.fid, 3) << " | "
+     << F(base.mm_dist, 3) << " | " << F(base.diversity, 3) << " | - |\n";
+  std::istringstream lines(log.str());
+  std::string last, line;
+  while (std::getline(lines, line)) last = line;
+  md << "\nEvaluator training, last line: `" << last << "`.\n";
+  return Status::Ok();
+}
+
 }  // namespace
 
 int RunEvalGenerator(const std::vector<std::string>& args) {
@@ -64,6 +187,10 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
       {"--wolf", "", "R.bvh", "the zero-shot quadruped (default the shared data's Wolf__Walk.bvh)"},
       {"--out-dir", "", "DIR", "write the seed-0 clip of every prompt there (for pictures)"},
       {"-o", "-o", "FILE.md", "also write the tables to this file"},
+      {"--metrics", "", "", "also train the text-motion evaluator and score the test split"},
+      {"--repeats", "", "N", "generation runs for the metrics' confidence intervals (default 3)"},
+      {"--evaluator-steps", "", "N", "training steps of the evaluator (default 1500)"},
+      {"--cache", "", "FILE", "feature cache of the manifest's train and test clips"},
   };
   auto p = ParseArgs(args, 2, specs);
   if (!p.ok()) {
@@ -230,6 +357,24 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
     md << "| a " << animal << " gallops | " << rig << " | root speed | " << gallop.speed.str()
        << " | > stands idle (" << F(idle.speed.mean()) << ") | "
        << check(gallop.speed.mean() > idle.speed.mean()) << " |\n";
+  }
+  if (p->Has("--metrics")) {
+    int repeats = 3, steps = 1500;
+    try {
+      repeats = std::stoi(p->Get("--repeats", "3"));
+      steps = std::stoi(p->Get("--evaluator-steps", "1500"));
+    } catch (const std::exception&) {
+      repeats = 0;
+    }
+    if (repeats < 1 || steps < 1) {
+      std::cerr << who << ": --repeats and --evaluator-steps need positive integers\n";
+      return kExitUsage;
+    }
+    Status s = Metrics(**codec, **gen, encoder->get(), p->Get("--cache"), repeats, steps, md);
+    if (!s.ok()) {
+      std::cerr << who << ": " << s.message() << "\n";
+      return kExitInput;
+    }
   }
   // Speed: text -> BVH text, per stage, median of 5 runs.
   md << "\nSpeed on " << threads << " threads, text to BVH on the human rig (median of 5 runs; "

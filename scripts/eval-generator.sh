@@ -3,7 +3,9 @@
 # probes on a human, a fox and the zero-shot wolf over 8 seeds; text -> BVH speed per stage),
 # the generated clips of seed 0 as a contact sheet and a video, and the root travel that the
 # data path gives in-place creature loops (source loop | with root travel | generated).
-#   bash scripts/eval-generator.sh [GENERATOR] [TOKENIZER]
+# With METRICS=1 it also trains the text-motion evaluator and scores the test split
+# (R-precision, FID, MM-Dist, diversity, multimodality; about 10 minutes on 2 cores).
+#   [METRICS=1] bash scripts/eval-generator.sh [GENERATOR] [TOKENIZER]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 GEN="${1:-models/generator.h5}"
@@ -15,7 +17,9 @@ OUT=results/generator
 mkdir -p "$OUT"
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
-"$A" eval generator --model "$GEN" --tokenizer "$TOK" --seeds 8 --out-dir "$OUT" -o "$TMP/probes.md" > /dev/null
+EXTRA=()
+if [ "${METRICS:-0}" = 1 ]; then EXTRA=(--metrics --repeats 3); fi
+"$A" eval generator --model "$GEN" --tokenizer "$TOK" --seeds 8 --out-dir "$OUT" -o "$TMP/probes.md" "${EXTRA[@]}" > /dev/null
 "$A" render "$OUT"/human_walks.bvh "$OUT"/human_runs.bvh "$OUT"/human_stands.bvh \
   "$OUT"/human_jumps.bvh "$OUT"/human_raises_right_hand.bvh "$OUT"/human_strolls.bvh \
   -o "$OUT/human_probes.png" --title "generated on the Bandai rig (seed 0)" \

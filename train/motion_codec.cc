@@ -198,6 +198,12 @@ Result<torch::Tensor> MotionCodec::TokenizeFeatures(const torch::Tensor& feature
   return tokens;
 }
 
+torch::Tensor MotionCodec::TokenLatents(const torch::Tensor& tokens) const {
+  torch::NoGradGuard no_grad;
+  return model_->network->quantizer()->Lookup(tokens.to(torch::kLong),
+                                              model_->config().bottleneck.layers);
+}
+
 Result<torch::Tensor> MotionCodec::DecodeTokens(const torch::Tensor& tokens,
                                                 const PreparedRig& target) const {
   if (model_->config().bottleneck.kind != "rvq") {

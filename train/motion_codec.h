@@ -75,6 +75,8 @@ class MotionCodec {
   // The same for raw F_m [T, J, 26] at the model's fps on a rig (a corpus clip).
   Result<torch::Tensor> TokenizeFeatures(const torch::Tensor& features,
                                          const tokenizer::RigTensors& rig) const;
+  // Token ids [N, layers] -> their quantised latents [N, latent_dim] (the sum of the codes).
+  torch::Tensor TokenLatents(const torch::Tensor& tokens) const;
   // Tokens -> normalised... -> raw 14-D output features [T, J, 14] on `target` at model fps.
   Result<torch::Tensor> DecodeTokens(const torch::Tensor& tokens, const PreparedRig& target) const;
   // Encode, quantise and decode window by window, cross-fading the outputs: [T, J, 14] raw.

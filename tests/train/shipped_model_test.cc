@@ -1,5 +1,7 @@
-// Regression guard for the shipped default tokenizer (models/tokenizer.h5): it loads, and it
-// reconstructs an example clip within the bound measured when it was committed. A later
+// Regression guard for the shipped default models (models/tokenizer.h5, models/generator.h5):
+// the tokenizer reconstructs an example clip within the bound measured when it was committed;
+// the generator belongs to that tokenizer, and what it makes of "walks" travels while what it
+// makes of "stands still" does not. A later
 // change to features, canonical form, the network or the codec that breaks the shipped model
 // fails here. The bound is the measured value x 1.25, rounded up (see models/README.md).
 #include <gtest/gtest.h>
@@ -9,7 +11,9 @@
 
 #include "tests/train/train_test_util.h"
 #include "train/evaluation.h"
+#include "train/generator_probes.h"
 #include "train/motion_codec.h"
+#include "train/motion_generator.h"
 
 namespace anyrig {
 namespace {
@@ -35,6 +39,38 @@ TEST(ShippedModelTest, LoadsAndReconstructsAnExampleClipWithinItsBound) {
   ASSERT_TRUE(tokens.ok()) << tokens.status().message();
   EXPECT_EQ(tokens->size(1), 6);
   EXPECT_EQ(tokens->size(0), (clip->features.features.num_frames + 3) / 4);
+}
+
+TEST(ShippedModelTest, TheGeneratorWalksWhenAskedToAndStandsWhenAskedTo) {
+  ANYRIG_REQUIRE_TEXT_ENCODER();
+  const std::string path = generator::DefaultGeneratorPath();
+  ASSERT_TRUE(std::filesystem::exists(path)) << path << " is the shipped generator";
+  auto codec = train::MotionCodec::Load(train::DefaultTokenizerPath(), testing_support::Encoder());
+  ASSERT_TRUE(codec.ok()) << codec.status().message();
+  auto gen = train::MotionGenerator::Load(path, codec->get(), testing_support::Encoder());
+  ASSERT_TRUE(gen.ok()) << gen.status().message();
+  auto rig = (*codec)->PrepareRig(testing_support::SourceFile("examples/rigs/human_bandai_walk.bvh"));
+  ASSERT_TRUE(rig.ok()) << rig.status().message();
+  auto speed = [&](const std::string& text, uint64_t seed) {
+    train::GenerateRequest r;
+    r.text = text;
+    r.seconds = 4;
+    r.seed = seed;
+    auto out = (*gen)->Generate(r, *rig);
+    EXPECT_TRUE(out.ok()) << out.status().message();
+    if (!out.ok()) return -1.0;
+    auto probe = train::MeasureMotion(*rig, out->motion);
+    EXPECT_TRUE(probe.ok()) << probe.status().message();
+    return probe.ok() ? probe->root_speed : -1.0;
+  };
+  for (uint64_t seed : {0, 1}) {
+    const double walk = speed("a person walks forward", seed);
+    const double stand = speed("a person stands still", seed);
+    std::cout << "shipped generator, seed " << seed << ": walks " << walk << " heights/s, stands "
+              << stand << "\n";
+    EXPECT_GT(walk, 0.3);   // walking pace: the real example walk travels 0.86
+    EXPECT_LT(stand, 0.15);
+  }
 }
 
 }  // namespace
