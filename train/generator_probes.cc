@@ -45,6 +45,15 @@ Result<MotionProbe> MeasureMotion(const PreparedRig& rig, const Motion& motion) 
   MotionProbe p;
   const Eigen::Vector3d d = w.position(T - 1, 0) - w.position(0, 0);
   p.root_speed = std::hypot(d.x(), d.z()) / seconds;
+  p.forward = std::hypot(d.x(), d.z()) > 1e-9 ? d.z() / std::hypot(d.x(), d.z()) : 0;
+  std::vector<double> lowest;
+  for (int t = 0; t < T; ++t) {
+    double low = w.position(t, 0).y();
+    for (int j = 0; j < w.num_joints; ++j) low = std::min(low, w.position(t, j).y());
+    lowest.push_back(low);
+  }
+  std::nth_element(lowest.begin(), lowest.begin() + T / 2, lowest.end());
+  p.ground = lowest[T / 2];
   std::vector<double> heights;
   for (int t = 0; t < T; ++t) heights.push_back(w.position(t, 0).y());
   std::vector<double> sorted = heights;

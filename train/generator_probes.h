@@ -16,6 +16,8 @@ struct MotionProbe {
   double left_hand_lift = -1;   // highest minus first height of the left hand / wrist (-1: none)
   double right_hand_lift = -1;
   double joint_speed = 0;       // mean angular speed of the local rotations, rad/s
+  double forward = 0;           // cosine between the root's travel and the rig's facing (+Z)
+  double ground = 0;            // median over frames of the lowest joint's height, heights
 };
 
 // `motion` is on rig.source (as MotionGenerator returns it).

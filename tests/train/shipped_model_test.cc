@@ -6,6 +6,7 @@
 // fails here. The bound is the measured value x 1.25, rounded up (see models/README.md).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 
@@ -18,7 +19,7 @@
 namespace anyrig {
 namespace {
 
-constexpr double kBandaiWalkJointPositionBound = 3.8;  // % of rig height (measured 3.03)
+constexpr double kBandaiWalkJointPositionBound = 3.3;  // % of rig height (measured 2.59)
 
 TEST(ShippedModelTest, LoadsAndReconstructsAnExampleClipWithinItsBound) {
   ANYRIG_REQUIRE_TEXT_ENCODER();
@@ -51,23 +52,28 @@ TEST(ShippedModelTest, TheGeneratorWalksWhenAskedToAndStandsWhenAskedTo) {
   ASSERT_TRUE(gen.ok()) << gen.status().message();
   auto rig = (*codec)->PrepareRig(testing_support::SourceFile("examples/rigs/human_bandai_walk.bvh"));
   ASSERT_TRUE(rig.ok()) << rig.status().message();
-  auto speed = [&](const std::string& text, uint64_t seed) {
+  auto probe_of = [&](const std::string& text, uint64_t seed) {
     train::GenerateRequest r;
     r.text = text;
     r.seconds = 4;
     r.seed = seed;
     auto out = (*gen)->Generate(r, *rig);
     EXPECT_TRUE(out.ok()) << out.status().message();
-    if (!out.ok()) return -1.0;
+    if (!out.ok()) return train::MotionProbe{};
     auto probe = train::MeasureMotion(*rig, out->motion);
     EXPECT_TRUE(probe.ok()) << probe.status().message();
-    return probe.ok() ? probe->root_speed : -1.0;
+    return probe.ok() ? *probe : train::MotionProbe{};
   };
   for (uint64_t seed : {0, 1}) {
-    const double walk = speed("a person walks forward", seed);
-    const double stand = speed("a person stands still", seed);
+    const train::MotionProbe walking = probe_of("a person walks forward", seed);
+    const double walk = walking.root_speed;
+    const double stand = probe_of("a person stands still", seed).root_speed;
+    // it walks the way the rig faces, on the ground (the lowest joint, an ankle, sits near 0)
+    EXPECT_GT(walking.forward, 0.7);
+    EXPECT_LT(std::abs(walking.ground), 0.06);
     std::cout << "shipped generator, seed " << seed << ": walks " << walk << " heights/s, stands "
-              << stand << "\n";
+              << stand << ", walk direction cosine " << walking.forward << ", lowest joint "
+              << walking.ground << "\n";
     EXPECT_GT(walk, 0.3);   // walking pace: the real example walk travels 0.86
     EXPECT_LT(stand, 0.15);
   }
