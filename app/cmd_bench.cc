@@ -36,6 +36,7 @@
 #include "tokenizer/network.h"
 #include "tokenizer/quantizer.h"
 #include "tokenizer/rig_tensors.h"
+#include "train/adam.h"
 #include "train/losses.h"
 
 namespace {
@@ -161,35 +162,6 @@ anyrig::FeatureStats NeutralStats() {
 
 // ---- One training step, as train/trainer.cc does it. ----
 
-// The math of train/trainer.cc's Adam (bias-corrected, eps 1e-8 outside the square root).
-class BenchAdam {
- public:
-  BenchAdam(tok::SataNetwork& net, double beta1, double beta2) : b1_(beta1), b2_(beta2) {
-    for (const auto& p : net->parameters()) {
-      params_.push_back(p);
-      m_.push_back(torch::zeros_like(p));
-      v_.push_back(torch::zeros_like(p));
-    }
-  }
-  void Step(double lr, int64_t step) {
-    torch::NoGradGuard no_grad;
-    const double bc1 = 1 - std::pow(b1_, step + 1), bc2 = 1 - std::pow(b2_, step + 1);
-    for (size_t i = 0; i < params_.size(); ++i) {
-      const torch::Tensor& g = params_[i].grad();
-      if (!g.defined()) continue;
-      m_[i].mul_(b1_).add_(g, 1 - b1_);
-      v_[i].mul_(b2_).addcmul_(g, g, 1 - b2_);
-      const torch::Tensor denom = (v_[i] / bc2).sqrt_().add_(1e-8);
-      params_[i].addcdiv_(m_[i], denom, -lr / bc1);
-    }
-  }
-  const std::vector<torch::Tensor>& params() const { return params_; }
-
- private:
-  double b1_, b2_;
-  std::vector<torch::Tensor> params_, m_, v_;
-};
-
 // Wall seconds of each part of the training step, summed over the steps run.
 struct StepPhases {
   double forward = 0;    // zero grads, normalise, encode, quantize, decode, losses
@@ -216,7 +188,7 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 
 // One step on `batch`: the work of RunBatches (one sub-batch, all quantizer layers active),
 // clip_grad_norm_, Adam and ApplyUpdate. Each phase is a profiler user scope.
-double TrainStep(tok::TokenizerModel& model, BenchAdam& adam, const SyntheticBatch& batch,
+double TrainStep(tok::TokenizerModel& model, anyrig::train::Adam& adam, const SyntheticBatch& batch,
                  int64_t step, StepPhases* phases) {
   const tok::TokenizerConfig& cfg = model.config();
   const bool rvq = cfg.bottleneck.kind == "rvq";
@@ -391,7 +363,7 @@ std::vector<std::pair<Key, OpTotals>> BySelfTime(const std::map<Key, OpTotals>& 
 
 // Runs o.steps more training steps under the LibTorch profiler (CPU ops, input shapes) and
 // writes the Markdown tables to o.profile. `plain` holds the phases of the unprofiled steps.
-anyrig::Status ProfileTrainSteps(tok::TokenizerModel& model, BenchAdam& adam,
+anyrig::Status ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& adam,
                                  const SyntheticBatch& batch, const BenchOptions& o,
                                  int64_t first_step, const StepPhases& plain) {
   namespace prof = torch::autograd::profiler;
@@ -484,7 +456,8 @@ int RunBenchTokenizer(const BenchOptions& o) {
   anyrig::text::SetTorchThreads(o.threads);
   tok::TokenizerModel model(*config, NeutralStats(), o.seed);
   const SyntheticBatch batch = MakeSyntheticBatch(o, config->model.text_dim);
-  BenchAdam adam(model.network, config->train.adam_beta1, config->train.adam_beta2);
+  anyrig::train::Adam adam(model.network->named_parameters(), config->train.adam_beta1,
+                           config->train.adam_beta2);
 
   model.network->train();
   TrainStep(model, adam, batch, 0, nullptr);  // warm-up; also the codebooks' data init
