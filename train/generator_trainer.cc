@@ -16,6 +16,7 @@
 #include "skeleton/features.h"
 #include "text/sentence_encoder.h"
 #include "train/adam.h"
+#include "train/run_schedule.h"
 #include "train/motion_codec.h"
 #include "train/sampler.h"
 #include "train/tokens_file.h"
@@ -415,8 +416,8 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
     }
     return ok;
   };
-  const auto start = Clock::now();
-  auto last_checkpoint = start, window_clock = start;
+  RunSchedule schedule(cfg.train.checkpoint_minutes, o.max_minutes);
+  auto window_clock = Clock::now();
   double samples_since = 0, loss_acc = 0, mce = 0, macc = 0, rce = 0, racc = 0, lce = 0;
   int acc_n = 0;
   model->network->train();
@@ -480,16 +481,12 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
           << " residual " << Fmt(v[2]) << " acc " << Fmt(v[3], 3) << " length " << Fmt(v[4])
           << " (" << rounds * 64 << " " << o.validation_split << " samples)\n" << std::flush;
     }
-    const double minutes = std::chrono::duration<double>(now - start).count() / 60.0;
-    const bool out_of_time = o.max_minutes > 0 && minutes >= o.max_minutes;
-    if (std::chrono::duration<double>(now - last_checkpoint).count() >=
-            cfg.train.checkpoint_minutes * 60.0 && !out_of_time && step < last) {
+    const RunSchedule::Action action = schedule.AfterStep(step >= last);
+    if (action == RunSchedule::Action::kCheckpoint) {
       Status s = save(false);
       if (!s.ok()) return s;
-      last_checkpoint = now;
       log << "checkpoint step " << step << " -> " << checkpoint_path << "\n" << std::flush;
-    }
-    if (out_of_time) {
+    } else if (action == RunSchedule::Action::kStop) {
       log << "time budget of " << o.max_minutes << " min used at step " << step << "\n";
       break;
     }

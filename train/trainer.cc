@@ -14,6 +14,7 @@
 #include "text/sentence_encoder.h"
 #include "tokenizer/model.h"
 #include "train/adam.h"
+#include "train/run_schedule.h"
 #include "train/losses.h"
 #include "train/sampler.h"
 
@@ -209,9 +210,8 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     return ok;
   };
 
-  const auto start = Clock::now();
-  auto last_checkpoint = start;
-  auto window_clock = start;
+  RunSchedule schedule(cfg.train.checkpoint_minutes, o.max_minutes);
+  auto window_clock = Clock::now();
   double windows_since = 0, loss_acc = 0, jp_acc = 0;
   int acc_n = 0;
   model->network->train();
@@ -268,17 +268,12 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
           << "%h (" << v.windows << " " << o.validation_split << " windows, facing frame)\n"
           << std::flush;
     }
-    const double minutes = std::chrono::duration<double>(now - start).count() / 60.0;
-    const bool out_of_time = o.max_minutes > 0 && minutes >= o.max_minutes;
-    if (std::chrono::duration<double>(now - last_checkpoint).count() >=
-            cfg.train.checkpoint_minutes * 60.0 &&
-        !out_of_time && step < last) {
+    const RunSchedule::Action action = schedule.AfterStep(step >= last);
+    if (action == RunSchedule::Action::kCheckpoint) {
       Status s = save(false);
       if (!s.ok()) return s;
-      last_checkpoint = now;
       log << "checkpoint step " << step << " -> " << checkpoint_path << "\n" << std::flush;
-    }
-    if (out_of_time) {
+    } else if (action == RunSchedule::Action::kStop) {
       log << "time budget of " << o.max_minutes << " min used at step " << step << "\n";
       break;
     }
