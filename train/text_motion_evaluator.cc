@@ -145,16 +145,21 @@ GenerationScores ScoreMotions(TextMotionEvaluator& ev, const std::vector<torch::
   GenerationScores s;
   std::mt19937_64 rng(seed);
   const int pool = static_cast<int>(std::min<int64_t>(32, N));
+  // every motion-text distance once, read through an accessor (not a tensor op per pair)
+  const torch::Tensor dist = torch::cdist(m.unsqueeze(0), t.unsqueeze(0)).squeeze(0);
+  const torch::Tensor self = torch::cdist(m.unsqueeze(0), m.unsqueeze(0)).squeeze(0);
+  const auto d = dist.accessor<float, 2>();
+  const auto dm = self.accessor<float, 2>();
   for (int64_t i = 0; i < N; ++i) {
     std::vector<int64_t> others;
     for (int64_t j = 0; j < N; ++j) {
       if (j != i) others.push_back(j);
     }
     std::shuffle(others.begin(), others.end(), rng);
-    const double own = (m[i] - t[i]).norm().item<double>();
+    const double own = d[i][i];
     int better = 0;
     for (int k = 0; k + 1 < pool; ++k) {
-      if ((m[i] - t[others[k]]).norm().item<double>() < own) ++better;
+      if (d[i][others[k]] < own) ++better;
     }
     s.r1 += better < 1;
     s.r2 += better < 2;
@@ -165,7 +170,7 @@ GenerationScores ScoreMotions(TextMotionEvaluator& ev, const std::vector<torch::
   const int pairs = 300;
   for (int k = 0; k < pairs; ++k) {
     const int64_t a = rng() % N, b = rng() % N;
-    s.diversity += (m[a] - m[b]).norm().item<double>() / pairs;
+    s.diversity += dm[a][b] / pairs;
   }
   s.fid = FrechetDistance(ev.EmbedMotion(real), m);
   return s;
