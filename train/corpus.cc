@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <sstream>
@@ -76,7 +77,8 @@ Result<std::vector<Selected>> SelectClips(const CorpusOptions& o) {
     const std::string root = Dirname(o.manifest);
     for (const ManifestEntry& e : *entries) {
       if (std::find(o.splits.begin(), o.splits.end(), e.split) == o.splits.end()) continue;
-      out.push_back({root + "/" + e.file, e.file, e.species, e.family, e.split, e.skeleton,
+      const std::string path = !e.file.empty() && e.file[0] == '/' ? e.file : root + "/" + e.file;
+      out.push_back({path, e.file, e.species, e.family, e.split, e.skeleton,
                      e.captions});
     }
     if (out.empty()) {
@@ -92,8 +94,22 @@ Result<std::vector<Selected>> SelectClips(const CorpusOptions& o) {
     }
     closedir(dir);
     std::sort(names.begin(), names.end());
+    std::map<std::string, std::vector<std::string>> captions;
+    const std::string listed = o.folder + "/captions.jsonl";
+    struct stat st;
+    if (stat(listed.c_str(), &st) == 0) {
+      auto entries = ReadManifest(listed);
+      if (!entries.ok()) return entries.status();
+      for (const ManifestEntry& e : *entries) captions[e.file] = e.captions;
+    }
     for (const std::string& n : names) {
-      out.push_back({o.folder + "/" + n, n, "unknown", "unknown", "train", "", {}});
+      std::vector<std::string> clip_captions = captions[n];
+      std::ifstream beside(o.folder + "/" + n.substr(0, n.size() - 4) + ".txt");
+      for (std::string line; std::getline(beside, line);) {
+        while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+        if (!line.empty()) clip_captions.push_back(line);
+      }
+      out.push_back({o.folder + "/" + n, n, "unknown", "unknown", "train", "", clip_captions});
     }
     if (out.empty()) return Status::Error(o.folder + ": no .bvh file in the folder");
   }
@@ -107,7 +123,10 @@ std::string CacheKey(const std::vector<Selected>& clips, const tokenizer::DataCo
       << d.contact_speed << " min " << d.min_frames << " travel " << d.root_travel << "\n";
   for (const Selected& c : clips) {
     out << c.file << '|' << c.split << '|' << c.species << '|' << c.family << '|' << c.skeleton
-        << '|' << FileStamp(c.path) << '|' << Join(c.captions) << "\n";
+        << '|' << FileStamp(c.path) << '|' << Join(c.captions);
+    const std::string overrides = DescriptionOverridesFor(c.path);
+    if (!overrides.empty()) out << '|' << overrides << '@' << FileStamp(overrides);
+    out << "\n";
   }
   const std::string s = out.str();
   return tokenizer::HexDigest(s.data(), s.size());
@@ -252,8 +271,19 @@ RigProfile ChooseRigProfile(const std::vector<RigProfile>& profiles, const Skele
   return p != nullptr ? *p : DefaultRigProfile();
 }
 
+std::string DescriptionOverridesFor(const std::string& bvh_path) {
+  struct stat st;
+  const bool bvh = bvh_path.size() > 4 && bvh_path.substr(bvh_path.size() - 4) == ".bvh";
+  const std::string beside = (bvh ? bvh_path.substr(0, bvh_path.size() - 4) : bvh_path) + ".joints.yaml";
+  if (stat(beside.c_str(), &st) == 0) return beside;
+  const std::string folder = Dirname(bvh_path) + "/joints.yaml";
+  if (stat(folder.c_str(), &st) == 0) return folder;
+  return "";
+}
+
 Result<CorpusRig> PrepareRig(const CanonicalRig& canonical, const std::string& name,
-                             const std::string& family, text::SentenceEncoder* encoder) {
+                             const std::string& family, text::SentenceEncoder* encoder,
+                             const std::string& descriptions_yaml) {
   CorpusRig rig;
   rig.skeleton = canonical.skeleton;
   rig.key = RigKey(rig.skeleton);
@@ -267,6 +297,12 @@ Result<CorpusRig> PrepareRig(const CanonicalRig& canonical, const std::string& n
   const WorldMotion rest = RestPoseWorld(rig.skeleton);
   auto descriptions = DescribeJoints(rig.skeleton, rest.positions, rest.end_sites);
   if (!descriptions.ok()) return descriptions.status().WithPrefix(name + ": joint descriptions");
+  if (!descriptions_yaml.empty()) {
+    auto overrides = ReadDescriptionOverridesFile(descriptions_yaml);
+    if (!overrides.ok()) return overrides.status();
+    Status s = ApplyDescriptionOverrides(*overrides, rig.skeleton, &*descriptions);
+    if (!s.ok()) return s;
+  }
   for (const JointDescription& d : *descriptions) rig.descriptions.push_back(d.text);
   if (encoder == nullptr) return Status::Error("no sentence encoder for the joint descriptions");
   auto text = encoder->Embed(rig.descriptions);
@@ -298,6 +334,9 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
   if (!options.cache.empty()) {
     auto cached = ReadCache(options.cache, key);
     if (cached.ok()) {
+      std::map<std::string, std::string> paths;
+      for (const Selected& c : *selected) paths[c.file] = c.path;
+      for (CorpusClip& c : cached->clips) c.path = paths[c.file];
       if (options.verbose) {
         std::cerr << "corpus: " << cached->clips.size() << " clips, " << cached->rigs.size()
                   << " rigs from the cache " << options.cache << "\n";
@@ -348,7 +387,7 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
     int ri;
     if (found == rig_index.end()) {
       auto rig = PrepareRig(clip->rig, c.skeleton.empty() ? profile.name : c.skeleton, c.family,
-                            encoder);
+                            encoder, DescriptionOverridesFor(c.path));
       if (!rig.ok()) return rig.status();
       rig->species = c.species;
       ri = static_cast<int>(corpus.rigs.size());
@@ -365,6 +404,7 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
     std::vector<float> values(f.values.begin(), f.values.end());
     CorpusClip out;
     out.file = c.file;
+    out.path = c.path;
     out.species = c.species;
     out.family = c.family;
     out.split = c.split;

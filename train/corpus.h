@@ -42,6 +42,7 @@ struct CorpusRig {
 
 struct CorpusClip {
   std::string file;  // as in the manifest (relative to its folder) or the path
+  std::string path;  // the BVH file to read it from
   std::string species, family, split;
   std::vector<std::string> captions;
   int rig = -1;      // index into Corpus::rigs
@@ -59,7 +60,9 @@ struct Corpus {
 
 struct CorpusOptions {
   std::string manifest;        // manifest.jsonl, or
-  std::string folder;          // a folder of BVH files (species = family = "unknown")
+  std::string folder;          // a folder of BVH files (species = family = "unknown"); captions
+                               // from FOLDER/captions.jsonl (manifest lines) or a .txt beside
+                               // a clip (one caption a line)
   std::vector<std::string> splits = {"train"};  // manifest splits to take
   std::string profiles_dir;    // rig profiles (configs/rigs)
   std::string cache;           // HDF5 cache path; empty: no cache
@@ -71,9 +74,16 @@ struct CorpusOptions {
 Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataConfig& data,
                           text::SentenceEncoder* encoder);
 
-// A canonical rig ready for the network, from a canonical rig of skeleton/canonical.h.
+// A canonical rig ready for the network, from a canonical rig of skeleton/canonical.h. The
+// joint descriptions are the describer's, with the overrides of `descriptions_yaml` (a file
+// `anyrig bvh describe -o` wrote and the user edited) when it is not empty.
 Result<CorpusRig> PrepareRig(const CanonicalRig& rig, const std::string& name,
-                             const std::string& family, text::SentenceEncoder* encoder);
+                             const std::string& family, text::SentenceEncoder* encoder,
+                             const std::string& descriptions_yaml = "");
+
+// The joint-description overrides of a BVH file: CLIP.joints.yaml beside it, else
+// joints.yaml in its folder, else "" (none).
+std::string DescriptionOverridesFor(const std::string& bvh_path);
 
 // Static tensors of `rig` for the network, normalised with `stats`.
 Result<tokenizer::RigTensors> MakeRigTensors(const CorpusRig& rig, const FeatureStats& stats,

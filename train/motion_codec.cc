@@ -36,11 +36,12 @@ MotionCodec::MotionCodec(std::unique_ptr<tokenizer::TokenizerModel> model,
 Result<PreparedRig> MotionCodec::PrepareRig(const std::string& bvh_path) const {
   auto bvh = ReadBvhFile(bvh_path);
   if (!bvh.ok()) return bvh.status();
-  return PrepareRig(bvh->skeleton, bvh->motion, bvh_path);
+  return PrepareRig(bvh->skeleton, bvh->motion, bvh_path, DescriptionOverridesFor(bvh_path));
 }
 
 Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Motion& motion,
-                                            const std::string& name) const {
+                                            const std::string& name,
+                                            const std::string& descriptions_yaml) const {
   const RigProfile profile = ChooseRigProfile(profiles_, skeleton);
   auto canonical = MakeCanonicalRig(skeleton, motion, profile);
   if (!canonical.ok()) return canonical.status().WithPrefix(name + ": canonical form");
@@ -49,7 +50,7 @@ Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Moti
   out.source = skeleton;
   out.canonical = std::move(canonical).value();
   out.ground_level = EstimateGroundLevel(out.canonical, motion);
-  auto rig = train::PrepareRig(out.canonical, name, "", encoder_);
+  auto rig = train::PrepareRig(out.canonical, name, "", encoder_, descriptions_yaml);
   if (!rig.ok()) return rig.status();
   out.rig = std::move(rig).value();
   auto tensors = MakeRigTensors(out.rig, model_->stats(), model_->config().model.text_dim);
@@ -62,11 +63,12 @@ Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Moti
 Result<PreparedClip> MotionCodec::PrepareClip(const std::string& bvh_path) const {
   auto bvh = ReadBvhFile(bvh_path);
   if (!bvh.ok()) return bvh.status();
-  return PrepareClip(bvh->skeleton, bvh->motion, bvh_path);
+  return PrepareClip(bvh->skeleton, bvh->motion, bvh_path, DescriptionOverridesFor(bvh_path));
 }
 
 Result<PreparedClip> MotionCodec::PrepareClip(const Skeleton& skeleton, const Motion& motion,
-                                              const std::string& name) const {
+                                              const std::string& name,
+                                              const std::string& descriptions_yaml) const {
   if (motion.num_frames < 2) {
     return Status::Error(name + ": " + std::to_string(motion.num_frames) +
                          " frame(s) of motion; the tokenizer needs at least 2");
@@ -89,7 +91,7 @@ Result<PreparedClip> MotionCodec::PrepareClip(const Skeleton& skeleton, const Mo
   t.source = skeleton;
   t.canonical = clip.features.rig;
   t.ground_level = clip.features.ground_level;
-  auto rig = train::PrepareRig(t.canonical, name, "", encoder_);
+  auto rig = train::PrepareRig(t.canonical, name, "", encoder_, descriptions_yaml);
   if (!rig.ok()) return rig.status();
   t.rig = std::move(rig).value();
   auto tensors = MakeRigTensors(t.rig, model_->stats(), model_->config().model.text_dim);

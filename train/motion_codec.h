@@ -62,13 +62,16 @@ class MotionCodec {
   std::string model_hash() const { return model_hash_; }
 
   // Reads a BVH file. PrepareRig accepts a rig without motion; PrepareClip needs at least
-  // two frames. Errors name the file.
+  // two frames. Errors name the file. Joint-description overrides beside a file are applied
+  // (DescriptionOverridesFor in train/corpus.h).
   Result<PreparedRig> PrepareRig(const std::string& bvh_path) const;
   Result<PreparedRig> PrepareRig(const Skeleton& skeleton, const Motion& motion,
-                                 const std::string& name) const;
+                                 const std::string& name,
+                                 const std::string& descriptions_yaml = "") const;
   Result<PreparedClip> PrepareClip(const std::string& bvh_path) const;
   Result<PreparedClip> PrepareClip(const Skeleton& skeleton, const Motion& motion,
-                                   const std::string& name) const;
+                                   const std::string& name,
+                                   const std::string& descriptions_yaml = "") const;
 
   // Tokens [ceil(T / downsample), layers] int32 of the clip's model-fps frames (rvq only).
   Result<torch::Tensor> Tokenize(const PreparedClip& clip) const;

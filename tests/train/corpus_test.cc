@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cctype>
 
 #include "skeleton/bvh.h"
@@ -171,6 +172,50 @@ TEST(CorpusTest, ManifestSplitsCaptionsAndSpecies) {
   auto none = LoadCorpus(o, TinyConfig().data, Encoder());
   ASSERT_FALSE(none.ok());
   EXPECT_TRUE(Contains(none.status().message(), o.manifest)) << none.status().message();
+}
+
+TEST(CorpusTest, FoldersReadCaptionsAbsolutePathsAndDescriptionOverrides) {
+  ANYRIG_REQUIRE_TEXT_ENCODER();
+  ScopedTempDir dir;
+  CopyExamples(dir.File("clips"), {"fox_walk.bvh", "snake_walk.bvh", "trex_walk.bvh"});
+  // captions: a .txt beside a clip and captions.jsonl (manifest lines) in the folder
+  testing_support::WriteText(dir.File("clips/fox_walk.txt"), "a fox walks\r\n\nthe fox trots \n");
+  testing_support::WriteText(dir.File("clips/captions.jsonl"),
+                             R"({"file": "snake_walk.bvh", "captions": ["a snake slithers"]})" "\n");
+  // the fox's descriptions, edited as `anyrig bvh describe -o` writes them
+  testing_support::WriteText(dir.File("clips/fox_walk.joints.yaml"),
+                             "joints:\n  Back: \"the lower back of a small fox\"\n");
+  CorpusOptions o;
+  o.folder = dir.File("clips");
+  o.verbose = false;
+  auto corpus = LoadCorpus(o, TinyConfig().data, Encoder());
+  ASSERT_TRUE(corpus.ok()) << corpus.status().message();
+  ASSERT_EQ(corpus->clips.size(), 3u);
+  EXPECT_EQ(corpus->clips[0].file, "fox_walk.bvh");
+  EXPECT_EQ(corpus->clips[0].path, dir.File("clips/fox_walk.bvh"));
+  EXPECT_EQ(corpus->clips[0].captions, (std::vector<std::string>{"a fox walks", "the fox trots"}));
+  EXPECT_EQ(corpus->clips[1].captions, (std::vector<std::string>{"a snake slithers"}));
+  EXPECT_TRUE(corpus->clips[2].captions.empty());
+  const CorpusRig& fox = corpus->rigs[corpus->clips[0].rig];
+  const auto& names = fox.skeleton.names;
+  const size_t back = std::find(names.begin(), names.end(), "Back") - names.begin();
+  ASSERT_LT(back, names.size());
+  EXPECT_EQ(fox.descriptions[back], "the lower back of a small fox");
+  EXPECT_NE(corpus->rigs[corpus->clips[1].rig].descriptions[1], "the lower back of a small fox");
+  // a bad override names its file
+  testing_support::WriteText(dir.File("clips/fox_walk.joints.yaml"), "joints:\n  NoSuchJoint: \"x\"\n");
+  auto bad = LoadCorpus(o, TinyConfig().data, Encoder());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_TRUE(Contains(bad.status().message(), "fox_walk.joints.yaml")) << bad.status().message();
+  // a manifest may name clips by absolute path
+  testing_support::WriteText(dir.File("elsewhere.jsonl"),
+                             R"({"file": ")" + dir.File("clips/trex_walk.bvh") + R"(", "split": "train"})" "\n");
+  CorpusOptions m;
+  m.manifest = dir.File("elsewhere.jsonl");
+  m.verbose = false;
+  auto absolute = LoadCorpus(m, TinyConfig().data, Encoder());
+  ASSERT_TRUE(absolute.ok()) << absolute.status().message();
+  EXPECT_EQ(absolute->clips[0].path, dir.File("clips/trex_walk.bvh"));
 }
 
 TEST(CorpusTest, ShortAndEmptyClipsAreSkippedWithAReason) {
