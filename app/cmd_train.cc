@@ -1,8 +1,9 @@
-// `anyrig train tokenizer|generator` and `anyrig model info|export`: the training loops and
-// model sizes.
+// `anyrig train|finetune tokenizer|generator` and `anyrig model info|export`: the training
+// loops (one option set for all four) and model sizes.
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -16,6 +17,7 @@
 #include "tokenizer/model.h"
 #include "tokenizer/network.h"
 #include "train/corpus.h"
+#include "train/fine_tune.h"
 #include "train/generator_trainer.h"
 #include "train/motion_codec.h"
 #include "train/trainer.h"
@@ -26,28 +28,6 @@ using anyrig::app::OptionSpec;
 using anyrig::app::ParsedArgs;
 
 constexpr int kExitInput = 1, kExitUsage = 2;
-
-const std::vector<OptionSpec>& TrainOptions() {
-  static const std::vector<OptionSpec> specs = {
-      {"--config", "", "YAML", "model and training config (required), e.g. configs/tokenizer/small.yaml"},
-      {"--out", "", "DIR", "output folder: checkpoint.h5, model.h5, train.log (required)"},
-      {"--steps", "", "N", "total steps (default: the config's train.steps)"},
-      {"--batch", "", "B", "global windows per step (default: the config's train.batch)"},
-      {"--seed", "", "S", "seed of the initial weights and of every random draw (default 0)"},
-      {"--resume", "", "", "continue from DIR/checkpoint.h5 (bit-for-bit)"},
-      {"--init-from", "", "MODEL", "start from this model's weights and statistics"},
-      {"--threads", "", "T", "LibTorch threads (default 2)"},
-      {"--manifest", "", "FILE", "manifest.jsonl (default " + anyrig::train::DefaultManifest() + ")"},
-      {"--data", "", "DIR", "train on every .bvh file in DIR instead of a manifest"},
-      {"--cache", "", "FILE", "feature cache (default DIR/corpus.h5)"},
-      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::train::DefaultProfilesDir() + ")"},
-      {"--max-minutes", "", "M", "stop with a checkpoint and model after M minutes"},
-      {"--validation-split", "", "S", "manifest split to validate on (default test; 'none')"},
-      {"--half", "", "", "write model.h5 with float16 weights"},
-      {"--quiet", "", "", "no progress lines on stderr"},
-  };
-  return specs;
-}
 
 bool ParseInt(const ParsedArgs& p, const std::string& name, long long lo, long long* out) {
   if (!p.Has(name)) return true;
@@ -65,16 +45,176 @@ bool ParseInt(const ParsedArgs& p, const std::string& name, long long lo, long l
   return false;
 }
 
-// out_dir/train.log, appended, starting with the command line.
-bool OpenLog(const std::string& out_dir, const std::vector<std::string>& args,
-             const std::string& who, std::ofstream* log) {
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec) {
-    std::cerr << who << ": cannot create " << out_dir << ": " << ec.message() << "\n";
+bool ParsePositive(const ParsedArgs& p, const std::string& who, const std::string& name,
+                   double* out) {
+  if (!p.Has(name)) return true;
+  try {
+    size_t used = 0;
+    *out = std::stod(p.Get(name), &used);
+    if (used == p.Get(name).size() && *out > 0) return true;
+  } catch (const std::exception&) {
+  }
+  std::cerr << who << ": " << name << " needs a positive number, got '" << p.Get(name) << "'\n";
+  return false;
+}
+
+// What each kind of run asks for besides the options every run shares.
+enum class Model { kTokenizer, kGenerator };
+enum class Run { kTrain, kFineTune };
+
+std::vector<OptionSpec> RunOptionSpecs(Model model, Run run) {
+  const bool gen = model == Model::kGenerator, tune = run == Run::kFineTune;
+  std::vector<OptionSpec> specs;
+  if (tune) {
+    specs.push_back({"--data", "", "DIR|MANIFEST", "the new rig's clips: a folder of .bvh files "
+                     "(captions.jsonl or CLIP.txt for captions) or a manifest.jsonl (required)"});
+    specs.push_back({"--from", "", "MODEL", std::string("the model to tune (default ") +
+                     (gen ? anyrig::generator::DefaultGeneratorPath()
+                          : anyrig::train::DefaultTokenizerPath()) + ")"});
+    specs.push_back({"--config", "", "YAML", "training settings (default: the model's own)"});
+    specs.push_back({"--freeze", "", "PARTS", std::string("comma-separated parts to keep as they are: ") +
+                     (gen ? "masked_transformer, residual_transformer, rig_encoder, text_projection, length_estimator"
+                          : "encoder, modulation, codebooks, decoder")});
+    specs.push_back({"--lr", "", "X", "learning rate (default 1e-4)"});
+    specs.push_back({"--warmup", "", "N", "warm-up steps (default 20)"});
+    specs.push_back({"--holdout", "", "N", "hold out every N-th clip of each rig of a folder (default 5)"});
+    specs.push_back({"--from-scratch", "", "", "fresh weights with the --from model's config and "
+                     "statistics (the baseline without pre-training)"});
+  } else {
+    specs.push_back({"--config", "", "YAML", std::string("model and training config (required), e.g. configs/") +
+                     (gen ? "generator" : "tokenizer") + "/small.yaml"});
+    specs.push_back({"--init-from", "", "MODEL", "start from this model's weights"});
+    specs.push_back({"--data", "", "DIR", gen ? "train on every captioned .bvh file in DIR (captions.jsonl "
+                                                "or CLIP.txt) instead of a manifest"
+                                              : "train on every .bvh file in DIR instead of a manifest"});
+    specs.push_back({"--manifest", "", "FILE", "manifest.jsonl (default " + anyrig::train::DefaultManifest() + ")"});
+  }
+  if (gen) {
+    specs.push_back({"--tokenizer", "", "MODEL", "the tokenizer whose tokens it learns (default " +
+                     anyrig::train::DefaultTokenizerPath() + ")"});
+  }
+  const std::vector<OptionSpec> shared = {
+      {"--out", "", "DIR", "output folder: checkpoint.h5, model.h5, train.log (required)"},
+      {"--steps", "", "N", tune ? "total steps (default 300)" : "total steps (default: the config's train.steps)"},
+      {"--batch", "", "B", gen ? "samples per step, all ranks together (default: the config's)"
+                               : "windows per step, all ranks together (default: the config's)"},
+      {"--seed", "", "S", "seed of the initial weights and of every random draw (default 0)"},
+      {"--resume", "", "", "continue from DIR/checkpoint.h5 (bit-for-bit)"},
+      {"--threads", "", "T", "LibTorch threads (default 2)"},
+      {"--cache", "", "FILE", "feature cache (default DIR/corpus.h5)"},
+      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::train::DefaultProfilesDir() + ")"},
+      {"--max-minutes", "", "M", "stop with a checkpoint and model after M minutes"},
+      {"--validation-split", "", "S", "manifest split to validate on (default test; 'none')"},
+      {"--half", "", "", "write model.h5 with float16 weights"},
+      {"--quiet", "", "", "no progress lines on stderr"},
+      {"--world-size", "", "N", "data-parallel processes in all (default $WORLD_SIZE or 1)"},
+      {"--rank", "", "R", "this process's rank, 0..N-1 (default $RANK or 0)"},
+      {"--master", "", "HOST:PORT", "rank 0's address (default $MASTER_ADDR:$MASTER_PORT or 127.0.0.1:29500)"},
+      {"--dist-timeout", "", "S", "seconds to wait for the other ranks (default 300)"},
+  };
+  specs.insert(specs.end(), shared.begin(), shared.end());
+  return specs;
+}
+
+// Fills the options every run shares; false after printing what is wrong.
+bool ParseRunOptions(const ParsedArgs& p, const std::string& who, Model model, Run run,
+                     anyrig::train::RunOptions* o) {
+  const bool tune = run == Run::kFineTune;
+  if (!p.Has("--out") || (tune ? !p.Has("--data") : !p.Has("--config"))) {
+    std::cerr << who << ": " << (tune ? "--data" : "--config") << " and --out are required\n";
     return false;
   }
-  const std::string path = out_dir + "/train.log";
+  o->config = p.Get("--config");
+  o->out_dir = p.Get("--out");
+  long long steps = tune ? 300 : -1, batch = -1, seed = 0, threads = 2, warmup = 20, holdout = 5;
+  if (!ParseInt(p, "--steps", 0, &steps) || !ParseInt(p, "--batch", 1, &batch) ||
+      !ParseInt(p, "--seed", 0, &seed) || !ParseInt(p, "--threads", 1, &threads) ||
+      !ParseInt(p, "--warmup", 0, &warmup) || !ParseInt(p, "--holdout", 0, &holdout) ||
+      !ParsePositive(p, who, "--max-minutes", &o->max_minutes)) {
+    return false;
+  }
+  o->steps = steps;
+  o->batch = static_cast<int>(batch);
+  o->seed = static_cast<uint64_t>(seed);
+  o->threads = static_cast<int>(threads);
+  o->resume = p.Has("--resume");
+  o->half_model = p.Has("--half");
+  o->quiet = p.Has("--quiet");
+  o->corpus.cache = p.Get("--cache");
+  o->corpus.profiles_dir = p.Get("--profiles");
+  const std::string vs = p.Get("--validation-split", "test");
+  o->validation_split = vs == "none" ? "" : vs;
+  if (tune) {
+    const std::string data = p.Get("--data");
+    if (data.size() > 6 && data.substr(data.size() - 6) == ".jsonl") {
+      o->corpus.manifest = data;
+    } else {
+      o->corpus.folder = data;
+      o->validation_split = "";
+      o->holdout_every = static_cast<int>(holdout);
+    }
+    o->init_from = p.Get("--from", model == Model::kGenerator
+                                       ? anyrig::generator::DefaultGeneratorPath()
+                                       : anyrig::train::DefaultTokenizerPath());
+    o->lr = 1e-4;
+    if (!ParsePositive(p, who, "--lr", &o->lr)) return false;
+    o->warmup_steps = static_cast<int>(warmup);
+    o->reinitialize = p.Has("--from-scratch");
+    std::stringstream parts(p.Get("--freeze"));
+    for (std::string part; std::getline(parts, part, ',');) {
+      if (!part.empty()) o->freeze.push_back(part);
+    }
+  } else {
+    o->init_from = p.Get("--init-from");
+    if (p.Has("--data")) {
+      o->corpus.folder = p.Get("--data");
+      o->validation_split = "";
+    } else {
+      o->corpus.manifest = p.Get("--manifest", anyrig::train::DefaultManifest());
+    }
+  }
+  // Data parallelism: torchrun's variables, then the flags.
+  auto dist = anyrig::train::DistributedFromEnvironment({});
+  if (!dist.ok()) {
+    std::cerr << who << ": " << dist.status().message() << "\n";
+    return false;
+  }
+  long long world = dist->world_size, rank = dist->rank;
+  if (!ParseInt(p, "--world-size", 1, &world) || !ParseInt(p, "--rank", 0, &rank) ||
+      !ParsePositive(p, who, "--dist-timeout", &dist->timeout_seconds)) {
+    return false;
+  }
+  dist->world_size = static_cast<int>(world);
+  dist->rank = static_cast<int>(rank);
+  if (p.Has("--master")) {
+    const anyrig::Status s = anyrig::train::ParseMaster(p.Get("--master"), &*dist);
+    if (!s.ok()) {
+      std::cerr << who << ": " << s.message() << "\n";
+      return false;
+    }
+  }
+  if (dist->rank >= dist->world_size) {
+    std::cerr << who << ": rank " << dist->rank << " is outside the world of " << dist->world_size
+              << " (ranks 0.." << dist->world_size - 1 << ")\n";
+    return false;
+  }
+  o->distributed = *dist;
+  if (dist->rank > 0) o->quiet = true;  // rank 0 speaks for the group
+  return true;
+}
+
+// out_dir/train.log (rank R > 0: train.rankR.log), appended, starting with the command line.
+bool OpenLog(const anyrig::train::RunOptions& o, const std::vector<std::string>& args,
+             const std::string& who, std::ofstream* log) {
+  std::error_code ec;
+  std::filesystem::create_directories(o.out_dir, ec);
+  if (ec) {
+    std::cerr << who << ": cannot create " << o.out_dir << ": " << ec.message() << "\n";
+    return false;
+  }
+  const int rank = o.distributed.rank;
+  const std::string path =
+      o.out_dir + (rank > 0 ? "/train.rank" + std::to_string(rank) + ".log" : "/train.log");
   log->open(path, std::ios::app);
   if (!*log) {
     std::cerr << who << ": cannot write " << path << "\n";
@@ -86,84 +226,41 @@ bool OpenLog(const std::string& out_dir, const std::vector<std::string>& args,
   return true;
 }
 
-bool ParseMinutes(const ParsedArgs& p, const std::string& who, double* out) {
-  if (!p.Has("--max-minutes")) return true;
-  try {
-    size_t used = 0;
-    *out = std::stod(p.Get("--max-minutes"), &used);
-    if (used == p.Get("--max-minutes").size() && *out > 0) return true;
-  } catch (const std::exception&) {
-  }
-  std::cerr << who << ": --max-minutes needs a positive number\n";
-  return false;
-}
-
-const std::vector<OptionSpec>& TrainGeneratorOptions() {
-  static const std::vector<OptionSpec> specs = {
-      {"--config", "", "YAML", "generator config (required), e.g. configs/generator/small.yaml"},
-      {"--tokenizer", "", "MODEL", "the tokenizer whose tokens it learns (default " +
-                                       anyrig::train::DefaultTokenizerPath() + ")"},
-      {"--out", "", "DIR", "output folder: checkpoint.h5, model.h5, train.log (required)"},
-      {"--steps", "", "N", "total steps (default: the config's train.steps)"},
-      {"--batch", "", "B", "samples per step (default: the config's train.batch)"},
-      {"--seed", "", "S", "seed of the initial weights and of every random draw (default 0)"},
-      {"--resume", "", "", "continue from DIR/checkpoint.h5 (bit-for-bit)"},
-      {"--init-from", "", "MODEL", "start from this generator's weights"},
-      {"--threads", "", "T", "LibTorch threads (default 2)"},
-      {"--manifest", "", "FILE", "manifest.jsonl with captions (default " +
-                                     anyrig::train::DefaultManifest() + ")"},
-      {"--cache", "", "FILE", "feature cache (default DIR/corpus.h5)"},
-      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::train::DefaultProfilesDir() + ")"},
-      {"--max-minutes", "", "M", "stop with a checkpoint and model after M minutes"},
-      {"--validation-split", "", "S", "manifest split to validate on (default test; 'none')"},
-      {"--half", "", "", "write model.h5 with float16 weights"},
-      {"--quiet", "", "", "no progress lines on stderr"},
-  };
-  return specs;
-}
-
-int RunTrainGenerator(const std::vector<std::string>& args) {
-  const char who[] = "anyrig train generator";
-  auto parsed = anyrig::app::ParseArgs(args, 2, TrainGeneratorOptions());
+// `anyrig train|finetune tokenizer|generator ...`
+int RunModelTraining(const std::vector<std::string>& args, Model model, Run run) {
+  const std::string who = std::string("anyrig ") + (run == Run::kTrain ? "train " : "finetune ") +
+                          (model == Model::kTokenizer ? "tokenizer" : "generator");
+  const std::vector<OptionSpec> specs = RunOptionSpecs(model, run);
+  auto parsed = anyrig::app::ParseArgs(args, 2, specs);
   if (!parsed.ok()) {
     std::cerr << who << ": " << parsed.status().message() << "\n";
     return kExitUsage;
   }
   if (parsed->help) {
-    std::cout << "usage: anyrig train generator --config C --out DIR [options]\n\noptions:\n";
-    anyrig::app::PrintOptions(std::cout, TrainGeneratorOptions());
+    std::cout << "usage: " << who
+              << (run == Run::kTrain ? " --config C --out DIR [options]\n" : " --data DIR --out DIR [options]\n")
+              << "\noptions:\n";
+    anyrig::app::PrintOptions(std::cout, specs);
     return 0;
   }
-  if (!parsed->Has("--config") || !parsed->Has("--out")) {
-    std::cerr << who << ": --config and --out are required\n";
+  if (!parsed->positional.empty()) {
+    std::cerr << who << ": unexpected argument '" << parsed->positional[0] << "'\n";
     return kExitUsage;
   }
-  anyrig::train::TrainGeneratorOptions o;
-  o.config = parsed->Get("--config");
-  o.tokenizer = parsed->Get("--tokenizer");
-  o.out_dir = parsed->Get("--out");
-  long long steps = -1, batch = -1, seed = 0, threads = 2;
-  if (!ParseInt(*parsed, "--steps", 0, &steps) || !ParseInt(*parsed, "--batch", 1, &batch) ||
-      !ParseInt(*parsed, "--seed", 0, &seed) || !ParseInt(*parsed, "--threads", 1, &threads) ||
-      !ParseMinutes(*parsed, who, &o.max_minutes)) {
-    return kExitUsage;
-  }
-  o.steps = steps;
-  o.batch = static_cast<int>(batch);
-  o.seed = static_cast<uint64_t>(seed);
-  o.threads = static_cast<int>(threads);
-  o.resume = parsed->Has("--resume");
-  o.init_from = parsed->Get("--init-from");
-  o.half_model = parsed->Has("--half");
-  o.quiet = parsed->Has("--quiet");
-  o.corpus.manifest = parsed->Get("--manifest", anyrig::train::DefaultManifest());
-  const std::string vs = parsed->Get("--validation-split", "test");
-  o.validation_split = vs == "none" ? "" : vs;
-  o.corpus.cache = parsed->Get("--cache");
-  o.corpus.profiles_dir = parsed->Get("--profiles");
+  anyrig::Status s;
   std::ofstream log;
-  if (!OpenLog(o.out_dir, args, who, &log)) return kExitInput;
-  const anyrig::Status s = anyrig::train::TrainGenerator(o, log);
+  if (model == Model::kTokenizer) {
+    anyrig::train::TrainTokenizerOptions o;
+    if (!ParseRunOptions(*parsed, who, model, run, &o)) return kExitUsage;
+    if (!OpenLog(o, args, who, &log)) return kExitInput;
+    s = anyrig::train::TrainTokenizer(o, log);
+  } else {
+    anyrig::train::TrainGeneratorOptions o;
+    if (!ParseRunOptions(*parsed, who, model, run, &o)) return kExitUsage;
+    o.tokenizer = parsed->Get("--tokenizer");
+    if (!OpenLog(o, args, who, &log)) return kExitInput;
+    s = anyrig::train::TrainGenerator(o, log);
+  }
   if (!s.ok()) {
     log << "error: " << s.message() << "\n";
     std::cerr << who << ": " << s.message() << "\n";
@@ -172,72 +269,30 @@ int RunTrainGenerator(const std::vector<std::string>& args) {
   return 0;
 }
 
-int RunTrain(const std::vector<std::string>& args) {
+int RunTrainOrFineTune(const std::vector<std::string>& args, Run run) {
+  const std::string verb = run == Run::kTrain ? "train" : "finetune";
   if (args.size() < 2 || args[1] == "--help" || args[1] == "-h") {
-    std::cout << "usage: anyrig train tokenizer --config C --out DIR [options]\n"
-                 "       anyrig train generator --config C --out DIR [options] (see --help)\n\n"
-                 "tokenizer options:\n";
-    anyrig::app::PrintOptions(std::cout, TrainOptions());
+    if (run == Run::kTrain) {
+      std::cout << "usage: anyrig train tokenizer --config C --out DIR [options]\n"
+                   "       anyrig train generator --config C --out DIR [options]\n";
+    } else {
+      std::cout << "usage: anyrig finetune tokenizer --data DIR|MANIFEST --out DIR [options]\n"
+                   "       anyrig finetune generator --data DIR|MANIFEST --out DIR [options]\n"
+                   "  tunes the shipped (or --from) model on a new rig's clips, then compares it\n"
+                   "  before and after on held-out clips\n";
+    }
+    std::cout << "(anyrig " << verb << " tokenizer --help lists the options)\n";
     return args.size() < 2 ? kExitUsage : 0;
   }
-  if (args[1] == "generator") return RunTrainGenerator(args);
-  if (args[1] != "tokenizer") {
-    std::cerr << "anyrig train: unknown model '" << args[1] << "' (tokenizer or generator)\n";
-    return kExitUsage;
-  }
-  auto parsed = anyrig::app::ParseArgs(args, 2, TrainOptions());
-  if (!parsed.ok()) {
-    std::cerr << "anyrig train tokenizer: " << parsed.status().message() << "\n";
-    return kExitUsage;
-  }
-  if (parsed->help) {
-    std::cout << "usage: anyrig train tokenizer --config C --out DIR [options]\n\noptions:\n";
-    anyrig::app::PrintOptions(std::cout, TrainOptions());
-    return 0;
-  }
-  if (!parsed->Has("--config") || !parsed->Has("--out")) {
-    std::cerr << "anyrig train tokenizer: --config and --out are required\n";
-    return kExitUsage;
-  }
-  anyrig::train::TrainTokenizerOptions o;
-  o.config = parsed->Get("--config");
-  o.out_dir = parsed->Get("--out");
-  long long steps = -1, batch = -1, seed = 0, threads = 2;
-  if (!ParseInt(*parsed, "--steps", 0, &steps) || !ParseInt(*parsed, "--batch", 1, &batch) ||
-      !ParseInt(*parsed, "--seed", 0, &seed) || !ParseInt(*parsed, "--threads", 1, &threads)) {
-    return kExitUsage;
-  }
-  o.steps = steps;
-  o.batch = static_cast<int>(batch);
-  o.seed = static_cast<uint64_t>(seed);
-  o.threads = static_cast<int>(threads);
-  o.resume = parsed->Has("--resume");
-  o.init_from = parsed->Get("--init-from");
-  o.half_model = parsed->Has("--half");
-  o.quiet = parsed->Has("--quiet");
-  if (!ParseMinutes(*parsed, "anyrig train tokenizer", &o.max_minutes)) return kExitUsage;
-  if (parsed->Has("--data")) {
-    o.corpus.folder = parsed->Get("--data");
-    o.validation_split = "";
-  } else {
-    o.corpus.manifest = parsed->Get("--manifest", anyrig::train::DefaultManifest());
-  }
-  const std::string vs = parsed->Get("--validation-split", "test");
-  if (!parsed->Has("--data")) o.validation_split = vs == "none" ? "" : vs;
-  if (o.validation_split == "zeroshot" || o.validation_split == "cross") {
-    // validation only reads these clips; they never enter the training windows
-  }
-  o.corpus.cache = parsed->Get("--cache");
-  o.corpus.profiles_dir = parsed->Get("--profiles");
-  std::ofstream log;
-  if (!OpenLog(o.out_dir, args, "anyrig train tokenizer", &log)) return kExitInput;
-  const anyrig::Status s = anyrig::train::TrainTokenizer(o, log);
-  if (!s.ok()) {
-    log << "error: " << s.message() << "\n";
-    std::cerr << "anyrig train tokenizer: " << s.message() << "\n";
-    return kExitInput;
-  }
-  return 0;
+  if (args[1] == "tokenizer") return RunModelTraining(args, Model::kTokenizer, run);
+  if (args[1] == "generator") return RunModelTraining(args, Model::kGenerator, run);
+  std::cerr << "anyrig " << verb << ": unknown model '" << args[1] << "' (tokenizer or generator)\n";
+  return kExitUsage;
+}
+
+int RunTrain(const std::vector<std::string>& args) { return RunTrainOrFineTune(args, Run::kTrain); }
+int RunFineTune(const std::vector<std::string>& args) {
+  return RunTrainOrFineTune(args, Run::kFineTune);
 }
 
 // `anyrig model export CHECKPOINT.h5 -o MODEL.h5 [--half]`: a model file (no optimizer
@@ -303,13 +358,7 @@ int GeneratorInfo(const std::string& path) {
   }
   std::map<std::string, int64_t> parts;
   for (const auto& p : model->network->named_parameters(true)) {
-    const std::string& k = p.key();
-    std::string part = "other";
-    if (k.rfind("masked", 0) == 0 || k.rfind("token_embedding", 0) == 0) part = "masked_transformer";
-    if (k.rfind("residual", 0) == 0 || k.rfind("layer_", 0) == 0) part = "residual_transformer";
-    if (k.rfind("rig_", 0) == 0) part = "rig_encoder";
-    if (k.rfind("text_proj", 0) == 0 || k == "null_text") part = "text_projection";
-    if (k.rfind("length_head", 0) == 0) part = "length_estimator";
+    const std::string part = anyrig::train::GeneratorPart(p.key());
     parts[part] += p.value().numel();
   }
   const auto& v = model->vocabulary();
@@ -393,6 +442,8 @@ int RunModel(const std::vector<std::string>& args) {
 
 const anyrig::app::CommandRegistration kTrain{"train", "train the tokenizer or the generator",
                                               RunTrain};
+const anyrig::app::CommandRegistration kFineTune{
+    "finetune", "tune the tokenizer or the generator on a new rig", RunFineTune};
 const anyrig::app::CommandRegistration kModel{"model", "model sizes: parameters, GFLOP per window",
                                               RunModel};
 

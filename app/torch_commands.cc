@@ -66,6 +66,8 @@ const CommandRegistration kText{"text", "sentence encoder: embed text, token ids
                                 RunInTorchModule};
 const CommandRegistration kTrain{"train", "train the tokenizer or the generator",
                                  RunInTorchModule};
+const CommandRegistration kFineTune{"finetune", "tune the tokenizer or the generator on a new rig",
+                                    RunInTorchModule};
 const CommandRegistration kModel{"model", "model sizes: parameters, GFLOP per window",
                                  RunInTorchModule};
 const CommandRegistration kTokenize{"tokenize", "BVH clip(s) -> 6 layers of motion tokens (HDF5)",

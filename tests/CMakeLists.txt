@@ -16,6 +16,11 @@ foreach(lib skeleton text render tokenizer generator train app)
     else()
       target_link_libraries(${lib}_tests PRIVATE anyrig_${lib} GTest::gtest_main)
     endif()
+    if(lib STREQUAL "train" AND TARGET anyrig)
+      # distributed_test runs `anyrig launch` and ranks as real processes
+      target_compile_definitions(${lib}_tests PRIVATE ANYRIG_BINARY="$<TARGET_FILE:anyrig>")
+      add_dependencies(${lib}_tests anyrig)
+    endif()
     gtest_discover_tests(${lib}_tests DISCOVERY_TIMEOUT 60
       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
   endif()

@@ -57,6 +57,12 @@ Status Adam::Load(const tokenizer::TrainingState& s) {
   return Status::Ok();
 }
 
+std::vector<torch::Tensor> Adam::moments() const {
+  std::vector<torch::Tensor> out = m_;
+  out.insert(out.end(), v_.begin(), v_.end());
+  return out;
+}
+
 double WarmupDecayRate(double lr, int warmup_steps, double decay_per_1000, double min_ratio,
                        int64_t step) {
   if (step < warmup_steps) return lr * (step + 1) / warmup_steps;

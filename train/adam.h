@@ -23,6 +23,8 @@ class Adam {
   void Save(tokenizer::TrainingState* state) const;
   Status Load(const tokenizer::TrainingState& state);
   const std::vector<torch::Tensor>& params() const { return params_; }
+  // The moments, m then v, in parameter order (data-parallel ranks start from rank 0's).
+  std::vector<torch::Tensor> moments() const;
 
  private:
   double b1_, b2_;

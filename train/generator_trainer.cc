@@ -15,9 +15,12 @@
 #include "generator/sampling.h"
 #include "skeleton/features.h"
 #include "text/sentence_encoder.h"
+#include "tokenizer/hdf5_io.h"
 #include "train/adam.h"
 #include "train/run_schedule.h"
 #include "train/motion_codec.h"
+#include "train/distributed.h"
+#include "train/fine_tune.h"
 #include "train/sampler.h"
 #include "train/tokens_file.h"
 
@@ -154,13 +157,43 @@ class BatchSampler {
   std::vector<std::string> species_names_;
 };
 
+// Rows rank, rank + world, ... of a batch every rank drew whole: a data-parallel rank's share.
+Batch Shard(const Batch& b, int rank, int world) {
+  if (world == 1) return b;
+  const int64_t B = b.ids.size(0);
+  const torch::Tensor rows = torch::arange(rank, B, world, torch::kLong);
+  Batch out;
+  out.ids = b.ids.index_select(0, rows);
+  out.masked_target = b.masked_target.index_select(0, rows);
+  out.tokens = b.tokens.index_select(0, rows);
+  out.residual_target = b.residual_target.index_select(0, rows);
+  out.q = b.q.index_select(0, rows);
+  out.pad = b.pad.index_select(0, rows);
+  out.text = b.text.index_select(0, rows);
+  out.dropped = b.dropped.index_select(0, rows);
+  out.length_target = b.length_target.index_select(0, rows);
+  for (int64_t i = rank; i < B; i += world) out.rigs.push_back(b.rigs[i]);
+  return out;
+}
+
+// What the losses are averaged over: counted on the whole batch, so the ranks' shares of a
+// sum add up to the mean one process would take.
+struct LossCounts {
+  double masked = 1, residual = 1, samples = 1;
+  explicit LossCounts(const Batch& whole)
+      : masked(std::max<int64_t>(1, (whole.masked_target != -100).sum().item<int64_t>())),
+        residual(std::max<int64_t>(1, (whole.residual_target != -100).sum().item<int64_t>())),
+        samples(static_cast<double>(whole.ids.size(0))) {}
+};
+
 struct StepResult {
   torch::Tensor loss;
-  double masked_ce = 0, masked_acc = 0, residual_ce = 0, residual_acc = 0, length_ce = 0;
+  // sums over this rank's rows (cross-entropies, correct predictions), to be summed over ranks
+  double masked_ce = 0, masked_hits = 0, residual_ce = 0, residual_hits = 0, length_ce = 0;
 };
 
 StepResult Forward(generator::GeneratorNetwork& net, const TokenCorpus& corpus, const Batch& b,
-                   double length_weight) {
+                   double length_weight, const LossCounts& counts) {
   // rig tokens once per rig of the batch
   std::map<int, torch::Tensor> rig_tok;
   std::vector<torch::Tensor> rows;
@@ -175,26 +208,32 @@ StepResult Forward(generator::GeneratorNetwork& net, const TokenCorpus& corpus, 
   const torch::Tensor rl = net->ResidualLogits(b.tokens, b.q, text, rig, b.pad);
   const torch::Tensor ll = net->LengthLogits(text, rig);
   const int64_t K = ml.size(2);
+  const auto sum = F::CrossEntropyFuncOptions().ignore_index(-100).reduction(torch::kSum);
   StepResult r;
-  const torch::Tensor mce = F::cross_entropy(ml.reshape({-1, K}), b.masked_target.reshape(-1),
-                                             F::CrossEntropyFuncOptions().ignore_index(-100));
-  const torch::Tensor rce = F::cross_entropy(rl.reshape({-1, K}), b.residual_target.reshape(-1),
-                                             F::CrossEntropyFuncOptions().ignore_index(-100));
-  const torch::Tensor lce = F::cross_entropy(ll, b.length_target);
-  r.loss = mce + rce + length_weight * lce;
+  const torch::Tensor mce = F::cross_entropy(ml.reshape({-1, K}), b.masked_target.reshape(-1), sum);
+  const torch::Tensor rce = F::cross_entropy(rl.reshape({-1, K}), b.residual_target.reshape(-1), sum);
+  const torch::Tensor lce = F::cross_entropy(ll, b.length_target, sum);
+  r.loss = mce / counts.masked + rce / counts.residual + length_weight * lce / counts.samples;
   torch::NoGradGuard no_grad;
-  auto accuracy = [](const torch::Tensor& logits, const torch::Tensor& target) {
-    const torch::Tensor valid = target != -100;
-    const double n = valid.sum().item<double>();
-    return n > 0 ? ((logits.argmax(-1) == target) & valid).sum().item<double>() / n : 0.0;
+  auto hits = [](const torch::Tensor& logits, const torch::Tensor& target) {
+    return ((logits.argmax(-1) == target) & (target != -100)).sum().item<double>();
   };
   r.masked_ce = mce.item<double>();
   r.residual_ce = rce.item<double>();
   r.length_ce = lce.item<double>();
-  r.masked_acc = accuracy(ml, b.masked_target);
-  r.residual_acc = accuracy(rl, b.residual_target);
+  r.masked_hits = hits(ml, b.masked_target);
+  r.residual_hits = hits(rl, b.residual_target);
   return r;
 }
+
+// Means of a step's sums (after they were summed over the ranks).
+struct StepMeans {
+  double masked_ce, masked_acc, residual_ce, residual_acc, length_ce;
+  StepMeans(const StepResult& r, const LossCounts& c)
+      : masked_ce(r.masked_ce / c.masked), masked_acc(r.masked_hits / c.masked),
+        residual_ce(r.residual_ce / c.residual), residual_acc(r.residual_hits / c.residual),
+        length_ce(r.length_ce / c.samples) {}
+};
 
 }  // namespace
 
@@ -311,10 +350,31 @@ Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& cor
 
 Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
   text::SetTorchThreads(o.threads);
-  auto config = generator::LoadGeneratorConfig(o.config);
+  // The config: the file given, or (fine-tuning without one) the --init-from model's own.
+  std::unique_ptr<generator::GeneratorModel> source;
+  if (!o.init_from.empty()) {
+    auto loaded = generator::LoadGeneratorModel(o.init_from);
+    if (!loaded.ok()) return loaded.status();
+    source = std::move(loaded).value();
+  }
+  Result<generator::GeneratorConfig> config = Status::Error("no config");
+  if (!o.config.empty()) {
+    config = generator::LoadGeneratorConfig(o.config);
+  } else if (source) {
+    config = source->config();
+  }
   if (!config.ok()) return config.status();
   if (o.batch > 0) config->train.batch = o.batch;
   if (o.steps >= 0) config->train.steps = static_cast<int>(o.steps);
+  if (o.lr > 0) config->train.lr = o.lr;
+  if (o.warmup_steps >= 0) config->train.warmup_steps = o.warmup_steps;
+  Status valid = config->Validate();
+  if (!valid.ok()) return valid.WithPrefix("options");
+  if (config->train.batch < o.distributed.world_size) {
+    return Status::Error("a world of " + std::to_string(o.distributed.world_size) +
+                         " ranks needs a batch of at least as many samples");
+  }
+  const bool root = o.distributed.rank == 0;
   mkdir(o.out_dir.c_str(), 0755);
   struct stat st;
   if (stat(o.out_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
@@ -333,12 +393,16 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
   CorpusOptions corpus_options = o.corpus;
   if (corpus_options.cache.empty()) corpus_options.cache = o.out_dir + "/corpus.h5";
   corpus_options.verbose = !o.quiet;
+  std::string validation_split = o.validation_split;
   if (!corpus_options.manifest.empty()) {
     corpus_options.splits = {"train"};
-    if (!o.validation_split.empty()) corpus_options.splits.push_back(o.validation_split);
+    if (!validation_split.empty()) corpus_options.splits.push_back(validation_split);
   }
   auto corpus = LoadCorpus(corpus_options, tc.data, encoder->get());
   if (!corpus.ok()) return corpus.status();
+  if (o.holdout_every > 0 && HoldOutClips(&*corpus, o.holdout_every) > 0) {
+    validation_split = "heldout";
+  }
   std::ostringstream cache_name;
   cache_name << o.out_dir << "/tokens_loop" << config->train.loop_seconds << ".h5";
   auto tokens = BuildTokenCorpus(**codec, *corpus, encoder->get(), config->train.loop_seconds,
@@ -351,9 +415,12 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
     looped += s.looped;
     if (s.captions.empty()) continue;
     if (s.split == "train") train_items.push_back(static_cast<int>(i));
-    if (s.split == o.validation_split) val_items.push_back(static_cast<int>(i));
+    if (s.split == validation_split) val_items.push_back(static_cast<int>(i));
   }
-  if (train_items.empty()) return Status::Error("no training clip with a caption");
+  if (train_items.empty()) {
+    return Status::Error("no training clip with a caption (a folder needs captions.jsonl or a "
+                         ".txt beside each clip)");
+  }
 
   generator::TokenVocabulary vocabulary;
   vocabulary.layers = tc.bottleneck.layers;
@@ -369,18 +436,23 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
     if (!loaded.ok()) return loaded.status();
     model = std::move(loaded).value();
     resumed = true;
-  } else if (!o.init_from.empty()) {
-    auto loaded = generator::LoadGeneratorModel(o.init_from);
-    if (!loaded.ok()) return loaded.status();
-    generator::GeneratorConfig merged = (*loaded)->config();
+  } else if (source) {
+    generator::GeneratorConfig merged = source->config();
     merged.train = config->train;
     model = std::make_unique<generator::GeneratorModel>(merged, vocabulary, o.seed);
     torch::NoGradGuard no_grad;
-    auto src = (*loaded)->network->named_parameters(true);
-    for (auto& p : model->network->named_parameters(true)) p.value().copy_(src[p.key()]);
+    auto src = source->network->named_parameters(true);
+    for (auto& p : model->network->named_parameters(true)) {
+      if (!o.reinitialize) p.value().copy_(src[p.key()]);
+    }
+    if (source->vocabulary().tokenizer_hash != vocabulary.tokenizer_hash) {
+      return Status::Error(o.init_from + " was trained on the tokens of another tokenizer than " +
+                           tokenizer_path);
+    }
   } else {
     model = std::make_unique<generator::GeneratorModel>(*config, vocabulary, o.seed);
   }
+  source.reset();
   if (model->vocabulary().tokenizer_hash != vocabulary.tokenizer_hash ||
       model->vocabulary().layers != vocabulary.layers ||
       model->vocabulary().codebook_size != vocabulary.codebook_size) {
@@ -390,22 +462,52 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
   const generator::GeneratorConfig& cfg = model->config();
   BatchSampler sampler(*tokens, train_items, cfg, vocabulary.layers, vocabulary.codebook_size);
   BatchSampler validation(*tokens, val_items, cfg, vocabulary.layers, vocabulary.codebook_size);
-  Adam adam(model->network->named_parameters(), cfg.train.adam_beta1, cfg.train.adam_beta2);
+  auto trainable = TrainableParameters(model->network->named_parameters(), o.freeze, true);
+  if (!trainable.ok()) return trainable.status();
+  Adam adam(*trainable, cfg.train.adam_beta1, cfg.train.adam_beta2);
   if (resumed) {
     Status s = adam.Load(state);
     if (!s.ok()) return s.WithPrefix(checkpoint_path);
   }
   int64_t step = resumed ? state.step : 0;
   const int64_t last = o.steps >= 0 ? o.steps : cfg.train.steps;
+
+  std::string key_text = generator::GeneratorConfigToYaml(cfg) + " seed " +
+                         std::to_string(o.seed) + " last " + std::to_string(last) + " tokenizer " +
+                         vocabulary.tokenizer_hash;
+  for (const std::string& f : o.freeze) key_text += " freeze " + f;
+  auto comm = Communicator::Connect(o.distributed,
+                                    tokenizer::HexDigest(key_text.data(), key_text.size()));
+  if (!comm.ok()) return comm.status();
+  if ((*comm)->world() > 1) {
+    std::vector<torch::Tensor> all;
+    for (auto& p : model->network->named_parameters(true)) all.push_back(p.value());
+    for (auto& b : model->network->named_buffers(true)) all.push_back(b.value());
+    for (const torch::Tensor& m : adam.moments()) all.push_back(m);
+    torch::Tensor step_tensor = torch::full({1}, static_cast<double>(step), torch::kDouble);
+    all.push_back(step_tensor);
+    Status s = (*comm)->Broadcast(all);
+    if (!s.ok()) return s;
+    step = static_cast<int64_t>(step_tensor.item<double>());
+  }
+  const int rank = (*comm)->rank(), world = (*comm)->world();
+  for (const std::string& why : corpus->skipped) log << "skipped " << why << "\n";
   log << "train generator: config " << cfg.name << ", " << model->ParameterCount()
       << " parameters, tokenizer " << tokenizer_path << " (" << vocabulary.tokenizer_hash << "), "
       << train_items.size() << " training clips (" << looped << " creature loops repeated to "
       << cfg.train.loop_seconds << " s), " << val_items.size() << " validation clips, "
       << tokens->captions.size() << " captions, batch " << cfg.train.batch << ", steps " << step
       << " -> " << last << ", seed " << o.seed << ", threads " << o.threads
-      << (resumed ? ", resumed" : "") << "\n" << std::flush;
+      << (resumed ? ", resumed" : "");
+  if (!o.freeze.empty()) {
+    log << ", frozen:";
+    for (const std::string& f : o.freeze) log << " " << f;
+  }
+  if (world > 1) log << ", rank " << rank << " of " << world;
+  log << "\n" << std::flush;
 
   auto save = [&](bool final_model) -> Status {
+    if (!root) return Status::Ok();
     tokenizer::TrainingState s;
     s.step = step;
     adam.Save(&s);
@@ -416,20 +518,65 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
     }
     return ok;
   };
+  // Validation: masked / residual / length cross-entropy on fixed held-out batches.
+  auto validate = [&]() {
+    torch::NoGradGuard no_grad;
+    model->network->eval();
+    double v[5] = {0, 0, 0, 0, 0};
+    const int rounds = 4;
+    for (int k = 0; k < rounds; ++k) {
+      const Batch vb = validation.Sample(o.seed, -1 - k, 64, false);
+      const LossCounts counts(vb);
+      const StepMeans m(Forward(model->network, *tokens, vb, cfg.train.length_weight, counts),
+                        counts);
+      v[0] += m.masked_ce / rounds;
+      v[1] += m.masked_acc / rounds;
+      v[2] += m.residual_ce / rounds;
+      v[3] += m.residual_acc / rounds;
+      v[4] += m.length_ce / rounds;
+    }
+    model->network->train();
+    std::ostringstream line;
+    line << "masked " << Fmt(v[0]) << " acc " << Fmt(v[1], 3) << " residual " << Fmt(v[2])
+         << " acc " << Fmt(v[3], 3) << " length " << Fmt(v[4]) << " (" << rounds * 64 << " "
+         << validation_split << " samples)";
+    return line.str();
+  };
+  const bool fine_tune_summary = root && !o.init_from.empty() && !val_items.empty() && !resumed;
+  const std::string before = fine_tune_summary ? validate() : "";
+
   RunSchedule schedule(cfg.train.checkpoint_minutes, o.max_minutes);
   auto window_clock = Clock::now();
   double samples_since = 0, loss_acc = 0, mce = 0, macc = 0, rce = 0, racc = 0, lce = 0;
+  double comm_since = 0;
   int acc_n = 0;
   model->network->train();
   while (step < last) {
     const double lr = WarmupDecayRate(cfg.train.lr, cfg.train.warmup_steps,
                                       cfg.train.decay_per_1000, cfg.train.min_lr_ratio, step);
-    const Batch batch = sampler.Sample(o.seed, step, cfg.train.batch, true);
-    torch::manual_seed(StepSeed(o.seed, step, 12));  // dropout
+    const Batch whole = sampler.Sample(o.seed, step, cfg.train.batch, true);
+    const LossCounts counts(whole);
+    const Batch batch = Shard(whole, rank, world);
+    torch::manual_seed(StepSeed(o.seed, step, 12 + 1000 * rank));  // dropout
     adam.ZeroGrad();
-    StepResult r = Forward(model->network, *tokens, batch, cfg.train.length_weight);
+    StepResult r = Forward(model->network, *tokens, batch, cfg.train.length_weight, counts);
     r.loss.backward();
-    const double loss = r.loss.item<double>();
+    const double comm_before = (*comm)->communication_seconds();
+    Status synced = (*comm)->AllReduceGradients(adam.params());
+    torch::Tensor sums = torch::tensor(
+        {r.loss.item<double>(), r.masked_ce, r.masked_hits, r.residual_ce, r.residual_hits,
+         r.length_ce}, torch::kDouble).to(torch::kFloat);
+    if (synced.ok()) synced = (*comm)->AllReduceSum({sums});
+    if (!synced.ok()) return synced.WithPrefix("step " + std::to_string(step));
+    comm_since += (*comm)->communication_seconds() - comm_before;
+    const double loss = world > 1 ? sums[0].item<double>() : r.loss.item<double>();
+    if (world > 1) {
+      r.masked_ce = sums[1].item<double>();
+      r.masked_hits = sums[2].item<double>();
+      r.residual_ce = sums[3].item<double>();
+      r.residual_hits = sums[4].item<double>();
+      r.length_ce = sums[5].item<double>();
+    }
     if (!std::isfinite(loss)) {
       return Status::Error("step " + std::to_string(step) + ": loss is not finite; stopping (the "
                            "last checkpoint is kept)");
@@ -437,13 +584,14 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
     torch::nn::utils::clip_grad_norm_(adam.params(), cfg.train.grad_clip);
     adam.Step(lr, step);
     ++step;
+    const StepMeans m(r, counts);
     samples_since += cfg.train.batch;
     loss_acc += loss;
-    mce += r.masked_ce;
-    macc += r.masked_acc;
-    rce += r.residual_ce;
-    racc += r.residual_acc;
-    lce += r.length_ce;
+    mce += m.masked_ce;
+    macc += m.masked_acc;
+    rce += m.residual_ce;
+    racc += m.residual_acc;
+    lce += m.length_ce;
     ++acc_n;
     const auto now = Clock::now();
     if (step % cfg.train.log_every == 0 || step == last) {
@@ -456,44 +604,41 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
            << Fmt(rce / acc_n) << " acc " << Fmt(racc / acc_n, 3) << " length "
            << Fmt(lce / acc_n) << " lr " << Fmt(lr, 3) << " | " << Fmt(sps, 3)
            << " samples/s, ETA " << static_cast<int>(eta / 60) << " min";
+      if (world > 1) line << " | all-reduce " << Fmt(1000 * comm_since / acc_n, 3) << " ms/step";
       log << line.str() << "\n" << std::flush;
       if (!o.quiet) std::cerr << line.str() << "\n";
       window_clock = now;
-      samples_since = loss_acc = mce = macc = rce = racc = lce = 0;
+      samples_since = loss_acc = mce = macc = rce = racc = lce = comm_since = 0;
       acc_n = 0;
     }
-    if (!val_items.empty() && (step % cfg.train.validate_every == 0 || step == last)) {
-      torch::NoGradGuard no_grad;
-      model->network->eval();
-      double v[5] = {0, 0, 0, 0, 0};
-      const int rounds = 4;
-      for (int k = 0; k < rounds; ++k) {
-        const Batch vb = validation.Sample(o.seed, -1 - k, 64, false);
-        StepResult vr = Forward(model->network, *tokens, vb, cfg.train.length_weight);
-        v[0] += vr.masked_ce / rounds;
-        v[1] += vr.masked_acc / rounds;
-        v[2] += vr.residual_ce / rounds;
-        v[3] += vr.residual_acc / rounds;
-        v[4] += vr.length_ce / rounds;
-      }
-      model->network->train();
-      log << "validate step " << step << " masked " << Fmt(v[0]) << " acc " << Fmt(v[1], 3)
-          << " residual " << Fmt(v[2]) << " acc " << Fmt(v[3], 3) << " length " << Fmt(v[4])
-          << " (" << rounds * 64 << " " << o.validation_split << " samples)\n" << std::flush;
+    if (root && !val_items.empty() && (step % cfg.train.validate_every == 0 || step == last)) {
+      log << "validate step " << step << " " << validate() << "\n" << std::flush;
     }
-    const RunSchedule::Action action = schedule.AfterStep(step >= last);
-    if (action == RunSchedule::Action::kCheckpoint) {
+    torch::Tensor action = torch::full(
+        {1}, static_cast<double>(static_cast<int>(schedule.AfterStep(step >= last))), torch::kDouble);
+    Status agreed = (*comm)->Broadcast({action});
+    if (!agreed.ok()) return agreed.WithPrefix("step " + std::to_string(step));
+    const auto decided = static_cast<RunSchedule::Action>(static_cast<int>(action.item<double>()));
+    if (decided == RunSchedule::Action::kCheckpoint) {
       Status s = save(false);
       if (!s.ok()) return s;
-      log << "checkpoint step " << step << " -> " << checkpoint_path << "\n" << std::flush;
-    } else if (action == RunSchedule::Action::kStop) {
+      if (root) log << "checkpoint step " << step << " -> " << checkpoint_path << "\n" << std::flush;
+    } else if (decided == RunSchedule::Action::kStop) {
       log << "time budget of " << o.max_minutes << " min used at step " << step << "\n";
       break;
     }
   }
   Status s = save(true);
   if (!s.ok()) return s;
-  log << "done: step " << step << ", model " << model_path << "\n";
+  log << "done: step " << step << ", model " << (root ? model_path : "(rank 0 writes it)") << "\n";
+  if (fine_tune_summary) {
+    std::ostringstream summary;
+    summary << "held-out " << validation_split << " clips: " << val_items.size() << "\n"
+            << "before: " << before << " (" << o.init_from << ")\n"
+            << "after:  " << validate() << " (" << model_path << ")\n";
+    log << summary.str() << std::flush;
+    if (!o.quiet) std::cerr << summary.str();
+  }
   return Status::Ok();
 }
 

@@ -20,6 +20,7 @@
 #include "skeleton/status.h"
 #include "tokenizer/rig_tensors.h"
 #include "train/corpus.h"
+#include "train/run_options.h"
 
 namespace anyrig::text {
 class SentenceEncoder;
@@ -57,21 +58,8 @@ bool IsLoop(const torch::Tensor& features, double tolerance = 0.05);
 // A loop [T, J, 26] repeated (frames 1.. of each further cycle) to at least `frames` frames.
 torch::Tensor RepeatLoop(const torch::Tensor& features, int frames);
 
-struct TrainGeneratorOptions {
-  std::string config;           // configs/generator/<name>.yaml
+struct TrainGeneratorOptions : RunOptions {
   std::string tokenizer;        // the paired tokenizer model (default models/tokenizer.h5)
-  std::string out_dir;
-  int64_t steps = -1;
-  int batch = -1;
-  uint64_t seed = 0;
-  bool resume = false;
-  std::string init_from;        // a generator model of the same shape and tokenizer
-  int threads = 2;
-  double max_minutes = 0;
-  CorpusOptions corpus;
-  std::string validation_split = "test";
-  bool half_model = false;
-  bool quiet = false;
 };
 
 Status TrainGenerator(const TrainGeneratorOptions& options, std::ostream& log);

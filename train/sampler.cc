@@ -80,6 +80,7 @@ std::vector<SubBatch> WindowSampler::Sample(uint64_t seed, int64_t step, int bat
     if (slot % world != rank) continue;  // drawn anyway, so every rank's stream is the same
     SubBatch sb;
     sb.rig = rig;
+    sb.slot = slot;
     sb.clips = chosen;
     sb.features = torch::stack(parts);
     out.push_back(std::move(sb));

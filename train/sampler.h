@@ -18,6 +18,7 @@ namespace anyrig::train {
 
 struct SubBatch {
   int rig = -1;
+  int slot = 0;            // position in the step's global list of sub-batches
   torch::Tensor features;  // [b, T, J, 26] raw
   std::vector<int> clips;  // [b] clip of each window
 };

@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <iomanip>
@@ -12,8 +13,11 @@
 #include <ATen/CPUGeneratorImpl.h>
 
 #include "text/sentence_encoder.h"
+#include "tokenizer/hdf5_io.h"
 #include "tokenizer/model.h"
 #include "train/adam.h"
+#include "train/distributed.h"
+#include "train/fine_tune.h"
 #include "train/run_schedule.h"
 #include "train/losses.h"
 #include "train/sampler.h"
@@ -43,7 +47,7 @@ tokenizer::CodebookStatistics Merge(const std::vector<tokenizer::CodebookStatist
 struct StepResult {
   double loss = 0, jp = 0, commitment = 0, windows = 0;
   std::map<std::string, double> parts;
-  tokenizer::CodebookStatistics codebook;
+  std::vector<tokenizer::CodebookStatistics> codebook;  // per sub-batch, in slot order
 };
 
 // Forward (and backward when `train`) of the sub-batches; loss weighted by windows.
@@ -52,18 +56,18 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
                       int64_t step, int global_batch) {
   const tokenizer::TokenizerConfig& cfg = model.config();
   StepResult r;
-  std::vector<tokenizer::CodebookStatistics> stats;
   std::mt19937_64 rng(StepSeed(seed, step, 3));
   int active = cfg.bottleneck.layers;
   if (train && std::uniform_real_distribution<double>(0, 1)(rng) < cfg.bottleneck.quantizer_dropout) {
     active = std::uniform_int_distribution<int>(1, cfg.bottleneck.layers)(rng);
   }
-  auto noise_gen = at::make_generator<at::CPUGeneratorImpl>(StepSeed(seed, step, 4));
   double total_windows = 0;
   for (const SubBatch& sb : batches) total_windows += sb.features.size(0);
   for (const SubBatch& sb : batches) {
     const tokenizer::RigTensors& rig = rigs[sb.rig];
     const int64_t B = sb.features.size(0);
+    // per slot, so a data-parallel rank draws the noise one process would for this slot
+    auto noise_gen = at::make_generator<at::CPUGeneratorImpl>(StepSeed(seed, step, 4 + 1000 * sb.slot));
     const double share = B / static_cast<double>(train ? global_batch : total_windows);
     const torch::Tensor input = model.NormalizeInput(sb.features, rig);
     tokenizer::EncodeResult enc = model.network->Encode(input, rig);
@@ -75,7 +79,7 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
       latent = q.quantized.view({B, Tq, L});
       reg = cfg.bottleneck.commitment * q.commitment;
       r.commitment += q.commitment.item<double>() * share;
-      if (train) stats.push_back(std::move(q.statistics));
+      if (train) r.codebook.push_back(std::move(q.statistics));
     } else {
       if (train) {
         latent = enc.latent + torch::exp(0.5 * enc.logvar) *
@@ -95,7 +99,6 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
     for (const auto& [k, v] : terms.values) r.parts[k] += v * share;
     r.windows += B;
   }
-  if (train) r.codebook = Merge(stats);
   return r;
 }
 
@@ -105,17 +108,87 @@ std::string Fmt(double v, int p = 4) {
   return o.str();
 }
 
+// Sums the step's codebook statistics and logged numbers over the ranks, and gathers the
+// residual samples in slot order (what one process holding every slot would have merged).
+Status SyncStep(Communicator& comm, StepResult* r, tokenizer::CodebookStatistics* merged) {
+  if (!r->codebook.empty()) *merged = Merge(r->codebook);
+  if (comm.world() == 1) return Status::Ok();
+  std::vector<double> numbers = {r->loss, r->jp, r->commitment, r->windows};
+  for (const auto& [k, v] : r->parts) numbers.push_back(v);
+  torch::Tensor scalars = torch::tensor(numbers, torch::kDouble).to(torch::kFloat);
+  std::vector<torch::Tensor> sums = {scalars};
+  if (!merged->empty()) sums = {scalars, merged->counts, merged->sums};
+  Status s = comm.AllReduceSum(sums);
+  if (!s.ok()) return s;
+  r->loss = scalars[0].item<double>();
+  r->jp = scalars[1].item<double>();
+  r->commitment = scalars[2].item<double>();
+  r->windows = scalars[3].item<double>();
+  int i = 4;
+  for (auto& [k, v] : r->parts) v = scalars[i++].item<double>();
+  if (merged->empty()) return Status::Ok();
+  // samples [Q, S, D] of each sub-batch -> rows [S, Q, D], with each sub-batch's row count
+  std::vector<int64_t> local_counts;
+  for (const auto& st : r->codebook) local_counts.push_back(st.samples.size(1));
+  auto rows = comm.AllGatherRows(merged->samples.transpose(0, 1).contiguous());
+  if (!rows.ok()) return rows.status();
+  auto counts = comm.AllGatherRows(torch::tensor(local_counts, torch::kLong));
+  if (!counts.ok()) return counts.status();
+  const int world = comm.world();
+  std::vector<int64_t> offset(world, 0);
+  std::vector<int> next(world, 0);
+  std::vector<torch::Tensor> ordered;
+  int total = 0;
+  for (const torch::Tensor& c : *counts) total += static_cast<int>(c.size(0));
+  for (int slot = 0; slot < total; ++slot) {
+    const int rank = slot % world;
+    const int64_t n = (*counts)[rank][next[rank]++].item<int64_t>();
+    ordered.push_back((*rows)[rank].narrow(0, offset[rank], n));
+    offset[rank] += n;
+  }
+  merged->samples = torch::cat(ordered).transpose(0, 1).contiguous();
+  return Status::Ok();
+}
+
+// A digest of what every rank must agree on.
+std::string RunKey(const tokenizer::TokenizerConfig& cfg, uint64_t seed, int64_t last) {
+  const std::string s = tokenizer::TokenizerConfigToYaml(cfg) + " seed " + std::to_string(seed) +
+                        " last " + std::to_string(last);
+  return tokenizer::HexDigest(s.data(), s.size());
+}
+
 }  // namespace
 
 Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   text::SetTorchThreads(o.threads);
-  auto config = tokenizer::LoadTokenizerConfig(o.config);
+  // The config: the file given, or (fine-tuning without one) the --init-from model's own.
+  Result<tokenizer::TokenizerConfig> config = Status::Error("no config");
+  std::unique_ptr<tokenizer::TokenizerModel> source;
+  if (!o.init_from.empty()) {
+    auto loaded = tokenizer::LoadTokenizerModel(o.init_from);
+    if (!loaded.ok()) return loaded.status();
+    source = std::move(loaded).value();
+  }
+  if (!o.config.empty()) {
+    config = tokenizer::LoadTokenizerConfig(o.config);
+  } else if (source) {
+    config = source->config();
+  }
   if (!config.ok()) return config.status();
   if (o.batch > 0) config->train.batch = o.batch;
   if (o.steps >= 0) config->train.steps = static_cast<int>(o.steps);
+  if (o.lr > 0) config->train.lr = o.lr;
+  if (o.warmup_steps >= 0) config->train.warmup_steps = o.warmup_steps;
   config->train.rigs_per_step = std::min(config->train.rigs_per_step, config->train.batch);
   Status valid = config->Validate();
   if (!valid.ok()) return valid.WithPrefix("options");
+  if (config->train.rigs_per_step < o.distributed.world_size) {
+    return Status::Error("a world of " + std::to_string(o.distributed.world_size) +
+                         " ranks needs at least as many rigs per step (train.rigs_per_step " +
+                         std::to_string(config->train.rigs_per_step) + "): each rank takes "
+                         "whole per-rig sub-batches");
+  }
+  const bool root = o.distributed.rank == 0;
   mkdir(o.out_dir.c_str(), 0755);
   struct stat st;
   if (stat(o.out_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
@@ -129,16 +202,20 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   CorpusOptions corpus_options = o.corpus;
   if (corpus_options.cache.empty()) corpus_options.cache = o.out_dir + "/corpus.h5";
   corpus_options.verbose = !o.quiet;
+  std::string validation_split = o.validation_split;
   if (!corpus_options.manifest.empty()) {
     corpus_options.splits = {"train"};
-    if (!o.validation_split.empty()) corpus_options.splits.push_back(o.validation_split);
+    if (!validation_split.empty()) corpus_options.splits.push_back(validation_split);
   }
   auto corpus = LoadCorpus(corpus_options, config->data, encoder->get());
   if (!corpus.ok()) return corpus.status();
+  if (o.holdout_every > 0 && HoldOutClips(&*corpus, o.holdout_every) > 0) {
+    validation_split = "heldout";
+  }
   std::vector<int> train_clips, val_clips;
   for (size_t i = 0; i < corpus->clips.size(); ++i) {
     if (corpus->clips[i].split == "train") train_clips.push_back(static_cast<int>(i));
-    if (corpus->clips[i].split == o.validation_split) val_clips.push_back(static_cast<int>(i));
+    if (corpus->clips[i].split == validation_split) val_clips.push_back(static_cast<int>(i));
   }
   if (train_clips.empty()) return Status::Error("no training clip");
 
@@ -151,27 +228,36 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     if (!loaded.ok()) return loaded.status();
     model = std::move(loaded).value();
     resumed = true;
-  } else if (!o.init_from.empty()) {
-    auto loaded = tokenizer::LoadTokenizerModel(o.init_from);
-    if (!loaded.ok()) return loaded.status();
-    tokenizer::TokenizerConfig merged = (*loaded)->config();
+  } else if (source) {
+    tokenizer::TokenizerConfig merged = source->config();
     merged.train = config->train;
     merged.loss = config->loss;
     if (tokenizer::TokenizerConfigToYaml(merged) != tokenizer::TokenizerConfigToYaml(*config)) {
       log << "init-from: model, bottleneck and data sections come from " << o.init_from << "\n";
     }
-    model = std::make_unique<tokenizer::TokenizerModel>(merged, (*loaded)->stats(), o.seed);
+    model = std::make_unique<tokenizer::TokenizerModel>(merged, source->stats(), o.seed);
     torch::NoGradGuard no_grad;
-    auto src = (*loaded)->network->named_parameters(true);
-    for (auto& p : model->network->named_parameters(true)) p.value().copy_(src[p.key()]);
-    auto srcb = (*loaded)->network->named_buffers(true);
-    for (auto& b : model->network->named_buffers(true)) b.value().copy_(srcb[b.key()]);
+    auto src = source->network->named_parameters(true);
+    for (auto& p : model->network->named_parameters(true)) {
+      if (!o.reinitialize) p.value().copy_(src[p.key()]);
+    }
+    auto srcb = source->network->named_buffers(true);
+    for (auto& b : model->network->named_buffers(true)) {
+      if (!o.reinitialize) b.value().copy_(srcb[b.key()]);
+    }
   } else {
     auto stats = ComputeCorpusStats(*corpus, train_clips);
     if (!stats.ok()) return stats.status();
     model = std::make_unique<tokenizer::TokenizerModel>(*config, *stats, o.seed);
   }
+  source.reset();
   const tokenizer::TokenizerConfig& cfg = model->config();
+  if (!o.init_from.empty() && root) {
+    for (const std::string& w : StatisticsWarnings(*corpus, train_clips, model->stats())) {
+      log << "warning: " << w << "\n";
+      if (!o.quiet) std::cerr << "warning: " << w << "\n";
+    }
+  }
   std::vector<tokenizer::RigTensors> rigs;
   for (const CorpusRig& rig : corpus->rigs) {
     auto t = MakeRigTensors(rig, model->stats(), cfg.model.text_dim);
@@ -183,7 +269,11 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   const std::vector<SubBatch> val_batches =
       val_clips.empty() ? std::vector<SubBatch>{} : validation.Fixed(o.validation_clips);
 
-  Adam adam(model->network->named_parameters(), cfg.train.adam_beta1, cfg.train.adam_beta2);
+  auto trainable = TrainableParameters(model->network->named_parameters(), o.freeze, false);
+  if (!trainable.ok()) return trainable.status();
+  const bool codebooks_frozen =
+      std::find(o.freeze.begin(), o.freeze.end(), "codebooks") != o.freeze.end();
+  Adam adam(*trainable, cfg.train.adam_beta1, cfg.train.adam_beta2);
   if (resumed) {
     Status s = adam.Load(state);
     if (!s.ok()) return s.WithPrefix(checkpoint_path);
@@ -191,14 +281,40 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   int64_t step = resumed ? state.step : 0;
   // --steps wins on --resume too (the checkpoint's config holds the first run's budget)
   const int64_t last = o.steps >= 0 ? o.steps : cfg.train.steps;
+
+  // Data parallelism: join, then start from rank 0's state (its checkpoint, or its model).
+  std::string key_text = RunKey(cfg, o.seed, last);
+  for (const std::string& f : o.freeze) key_text += " freeze " + f;
+  auto comm = Communicator::Connect(o.distributed, key_text);
+  if (!comm.ok()) return comm.status();
+  if ((*comm)->world() > 1) {
+    std::vector<torch::Tensor> all;
+    for (auto& p : model->network->named_parameters(true)) all.push_back(p.value());
+    for (auto& b : model->network->named_buffers(true)) all.push_back(b.value());
+    for (const torch::Tensor& m : adam.moments()) all.push_back(m);
+    torch::Tensor step_tensor = torch::full({1}, static_cast<double>(step), torch::kDouble);
+    all.push_back(step_tensor);
+    Status s = (*comm)->Broadcast(all);
+    if (!s.ok()) return s;
+    step = static_cast<int64_t>(step_tensor.item<double>());
+  }
+  const int rank = (*comm)->rank(), world = (*comm)->world();
+  for (const std::string& why : corpus->skipped) log << "skipped " << why << "\n";
   log << "train tokenizer: config " << cfg.name << ", " << model->ParameterCount()
       << " parameters, " << train_clips.size() << " training clips on "
       << corpus->rigs.size() << " rigs, " << val_clips.size() << " validation clips, batch "
       << cfg.train.batch << " over " << cfg.train.rigs_per_step << " rigs, steps " << step
       << " -> " << last << ", seed " << o.seed << ", threads " << o.threads
-      << (resumed ? ", resumed" : "") << "\n";
+      << (resumed ? ", resumed" : "");
+  if (!o.freeze.empty()) {
+    log << ", frozen:";
+    for (const std::string& f : o.freeze) log << " " << f;
+  }
+  if (world > 1) log << ", rank " << rank << " of " << world;
+  log << "\n";
 
   auto save = [&](bool final_model) -> Status {
+    if (!root) return Status::Ok();
     tokenizer::TrainingState s;
     s.step = step;
     adam.Save(&s);
@@ -212,26 +328,30 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
 
   RunSchedule schedule(cfg.train.checkpoint_minutes, o.max_minutes);
   auto window_clock = Clock::now();
-  double windows_since = 0, loss_acc = 0, jp_acc = 0;
+  double windows_since = 0, loss_acc = 0, jp_acc = 0, comm_since = 0;
   int acc_n = 0;
   model->network->train();
   while (step < last) {
     const double lr = LearningRate(cfg.train, step);
-    const std::vector<SubBatch> batches =
-        sampler.Sample(o.seed, step, cfg.train.batch, cfg.train.rigs_per_step);
-    for (auto& p : adam.params()) {
-      if (p.grad().defined()) p.mutable_grad().zero_();
-    }
+    const std::vector<SubBatch> batches = sampler.Sample(
+        o.seed, step, cfg.train.batch, cfg.train.rigs_per_step, rank, world);
+    adam.ZeroGrad();
     StepResult r = RunBatches(*model, batches, rigs, true, o.seed, step, cfg.train.batch);
+    const double comm_before = (*comm)->communication_seconds();
+    Status synced = (*comm)->AllReduceGradients(adam.params());
+    tokenizer::CodebookStatistics codebook;
+    if (synced.ok()) synced = SyncStep(**comm, &r, &codebook);
+    if (!synced.ok()) return synced.WithPrefix("step " + std::to_string(step));
+    comm_since += (*comm)->communication_seconds() - comm_before;
     if (!std::isfinite(r.loss)) {
       return Status::Error("step " + std::to_string(step) + ": loss is not finite; stopping (the "
                            "last checkpoint is kept)");
     }
     torch::nn::utils::clip_grad_norm_(adam.params(), cfg.train.grad_clip);
     adam.Step(lr, step);
-    if (cfg.bottleneck.kind == "rvq") {
+    if (cfg.bottleneck.kind == "rvq" && !codebooks_frozen) {
       model->network->quantizer()->ApplyUpdate(
-          r.codebook, at::make_generator<at::CPUGeneratorImpl>(StepSeed(o.seed, step, 2)));
+          codebook, at::make_generator<at::CPUGeneratorImpl>(StepSeed(o.seed, step, 2)));
     }
     ++step;
     windows_since += r.windows;
@@ -249,6 +369,7 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
       for (const auto& [k, v] : r.parts) line << " " << k << " " << Fmt(v, 3);
       line << " commit " << Fmt(r.commitment, 3) << " lr " << Fmt(lr, 3) << " | "
            << Fmt(wps, 3) << " windows/s, ETA " << static_cast<int>(eta / 60) << " min";
+      if (world > 1) line << " | all-reduce " << Fmt(1000 * comm_since / acc_n, 3) << " ms/step";
       if (cfg.bottleneck.kind == "rvq" && step % (cfg.train.log_every * 5) == 0) {
         line << " | perplexity";
         for (double p : model->network->quantizer()->Perplexity()) line << " " << static_cast<int>(p);
@@ -256,31 +377,53 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
       log << line.str() << "\n" << std::flush;
       if (!o.quiet) std::cerr << line.str() << "\n";
       window_clock = now;
-      windows_since = loss_acc = jp_acc = 0;
+      windows_since = loss_acc = jp_acc = comm_since = 0;
       acc_n = 0;
     }
-    if (!val_batches.empty() && (step % cfg.train.validate_every == 0 || step == last)) {
+    if (root && !val_batches.empty() && (step % cfg.train.validate_every == 0 || step == last)) {
       torch::NoGradGuard no_grad;
       model->network->eval();
       StepResult v = RunBatches(*model, val_batches, rigs, false, o.seed, step, cfg.train.batch);
       model->network->train();
       log << "validate step " << step << " loss " << Fmt(v.loss) << " jp " << Fmt(100 * v.jp, 3)
-          << "%h (" << v.windows << " " << o.validation_split << " windows, facing frame)\n"
+          << "%h (" << v.windows << " " << validation_split << " windows, facing frame)\n"
           << std::flush;
     }
-    const RunSchedule::Action action = schedule.AfterStep(step >= last);
-    if (action == RunSchedule::Action::kCheckpoint) {
+    // Rank 0's clock decides for every rank.
+    torch::Tensor action = torch::full(
+        {1}, static_cast<double>(static_cast<int>(schedule.AfterStep(step >= last))), torch::kDouble);
+    Status agreed = (*comm)->Broadcast({action});
+    if (!agreed.ok()) return agreed.WithPrefix("step " + std::to_string(step));
+    const auto decided = static_cast<RunSchedule::Action>(static_cast<int>(action.item<double>()));
+    if (decided == RunSchedule::Action::kCheckpoint) {
       Status s = save(false);
       if (!s.ok()) return s;
-      log << "checkpoint step " << step << " -> " << checkpoint_path << "\n" << std::flush;
-    } else if (action == RunSchedule::Action::kStop) {
+      if (root) log << "checkpoint step " << step << " -> " << checkpoint_path << "\n" << std::flush;
+    } else if (decided == RunSchedule::Action::kStop) {
       log << "time budget of " << o.max_minutes << " min used at step " << step << "\n";
       break;
     }
   }
   Status s = save(true);
   if (!s.ok()) return s;
-  log << "done: step " << step << ", model " << model_path << "\n";
+  log << "done: step " << step << ", model " << (root ? model_path : "(rank 0 writes it)") << "\n";
+  if (root && !o.init_from.empty() && !val_clips.empty()) {
+    // Fine-tuning: the model before and after on the held-out clips, from their BVH files.
+    std::vector<std::string> paths;
+    for (int c : val_clips) paths.push_back(corpus->clips[c].path);
+    auto before = ScoreTokenizer(o.init_from, paths, encoder->get(), o.corpus.profiles_dir);
+    auto after = ScoreTokenizer(model_path, paths, encoder->get(), o.corpus.profiles_dir);
+    if (!before.ok()) return before.status();
+    if (!after.ok()) return after.status();
+    std::ostringstream summary;
+    summary << "held-out " << validation_split << " clips: " << after->clips << "\n"
+            << "before: JR " << Fmt(before->jr, 3) << " rad, JP " << Fmt(before->jp, 3)
+            << " %h, JPL " << Fmt(before->jp_local, 3) << " %h (" << o.init_from << ")\n"
+            << "after:  JR " << Fmt(after->jr, 3) << " rad, JP " << Fmt(after->jp, 3)
+            << " %h, JPL " << Fmt(after->jp_local, 3) << " %h (" << model_path << ")\n";
+    log << summary.str() << std::flush;
+    if (!o.quiet) std::cerr << summary.str();
+  }
   return Status::Ok();
 }
 
