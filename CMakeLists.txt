@@ -14,6 +14,7 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 option(ANYRIG_WITH_TORCH "Build the LibTorch parts (text encoder, models, training)" ON)
 option(ANYRIG_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(ANYRIG_FUZZ "Build only the parsers and their libFuzzer targets (clang; tests/fuzz)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -25,6 +26,17 @@ add_compile_definitions(
   ANYRIG_SHARED_DIR="${ANYRIG_SHARED_DIR}")
 
 # Every library is one top-level folder; `#include "skeleton/bvh.h"` style paths.
+if(ANYRIG_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "ANYRIG_FUZZ needs clang++ (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+  add_subdirectory(skeleton)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 add_subdirectory(skeleton)
 if(ANYRIG_WITH_TORCH)
   find_package(Torch REQUIRED)

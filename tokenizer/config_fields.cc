@@ -50,33 +50,40 @@ Status ParseConfigFields(const std::string& yaml, const std::string& source,
   for (const ConfigField& f : fields) {
     if (!f.section.empty()) sections.insert(f.section);
   }
-  for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
-    const int line = kv.first.Mark().line + 1;
-    const std::string where = source + ":" + std::to_string(line) + ": " + key;
-    if (sections.count(key)) {
-      if (!kv.second.IsMap()) return Status::Error(where + ": expected a mapping");
-      for (const auto& inner : kv.second) {
-        const std::string sub = inner.first.as<std::string>();
-        const std::string sub_where =
-            source + ":" + std::to_string(inner.first.Mark().line + 1) + ": " + key + "." + sub;
-        const ConfigField* found = nullptr;
-        for (const ConfigField& f : fields) {
-          if (f.section == key && f.key == sub) found = &f;
+  // yaml-cpp throws on what a config never holds (a mapping as a key, ...): an error that
+  // names the file and line, never an exception out of here.
+  try {
+    for (const auto& kv : root) {
+      const std::string key = kv.first.as<std::string>();
+      const int line = kv.first.Mark().line + 1;
+      const std::string where = source + ":" + std::to_string(line) + ": " + key;
+      if (sections.count(key)) {
+        if (!kv.second.IsMap()) return Status::Error(where + ": expected a mapping");
+        for (const auto& inner : kv.second) {
+          const std::string sub = inner.first.as<std::string>();
+          const std::string sub_where =
+              source + ":" + std::to_string(inner.first.Mark().line + 1) + ": " + key + "." + sub;
+          const ConfigField* found = nullptr;
+          for (const ConfigField& f : fields) {
+            if (f.section == key && f.key == sub) found = &f;
+          }
+          if (found == nullptr) return Status::Error(sub_where + ": unknown key");
+          Status s = ReadField(inner.second, *found, sub_where);
+          if (!s.ok()) return s;
         }
-        if (found == nullptr) return Status::Error(sub_where + ": unknown key");
-        Status s = ReadField(inner.second, *found, sub_where);
-        if (!s.ok()) return s;
+        continue;
       }
-      continue;
+      const ConfigField* found = nullptr;
+      for (const ConfigField& f : fields) {
+        if (f.section.empty() && f.key == key) found = &f;
+      }
+      if (found == nullptr) return Status::Error(where + ": unknown key");
+      Status s = ReadField(kv.second, *found, where);
+      if (!s.ok()) return s;
     }
-    const ConfigField* found = nullptr;
-    for (const ConfigField& f : fields) {
-      if (f.section.empty() && f.key == key) found = &f;
-    }
-    if (found == nullptr) return Status::Error(where + ": unknown key");
-    Status s = ReadField(kv.second, *found, where);
-    if (!s.ok()) return s;
+  } catch (const YAML::Exception& e) {
+    return Status::Error(source + ": line " + std::to_string(e.mark.line + 1) +
+                         ": keys must be plain names (" + e.msg + ")");
   }
   return Status::Ok();
 }

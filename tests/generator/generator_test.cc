@@ -40,6 +40,19 @@ std::string TempPath(const std::string& name) {
       .string();
 }
 
+// Inputs the config fuzzer (tests/fuzz/config_fuzz.cc) once crashed the shared YAML field
+// reader with: clear errors here too.
+TEST(GeneratorConfigTest, FuzzFindingsAreClearErrors) {
+  int seen = 0;
+  for (const auto& e : std::filesystem::directory_iterator(SourceFile("tests/fuzz/regressions/config"))) {
+    auto c = ParseGeneratorConfig(testing_support::ReadText(e.path().string()), "finding.yaml");
+    ASSERT_FALSE(c.ok()) << e.path();
+    EXPECT_NE(c.status().message().find("finding.yaml"), std::string::npos) << c.status().message();
+    ++seen;
+  }
+  EXPECT_GT(seen, 0);
+}
+
 TEST(GeneratorConfigTest, ShippedConfigsLoadAndReadBackTheSame) {
   for (const char* name : {"tiny", "small"}) {
     auto c = LoadGeneratorConfig(SourceFile(std::string("configs/generator/") + name + ".yaml"));

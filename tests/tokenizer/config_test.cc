@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <string>
 
 #include "tests/tokenizer/tokenizer_test_util.h"
@@ -235,6 +236,27 @@ TEST(ConfigTest, NamesThatNeedQuotingRoundTrip) {
 TEST(ConfigTest, OverlapMustBeAMultipleOfDownsample) {
   const std::string m = ParseError("data:\n  window: 16\n  overlap: 6\n  min_frames: 8\n");
   EXPECT_TRUE(Contains(m, "data.overlap")) << m;
+}
+
+}  // namespace
+}  // namespace anyrig::tokenizer
+
+namespace anyrig::tokenizer {
+namespace {
+
+// Inputs the fuzzer (tests/fuzz/config_fuzz.cc) once crashed the parser with: each must now be
+// a clear error naming the file (tests/generator replays them through the generator config).
+TEST(ConfigTest, FuzzFindingsAreClearErrors) {
+  const std::string dir = testing_support::SourceFile("tests/fuzz/regressions/config");
+  int seen = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    const std::string text = testing_support::ReadText(entry.path().string());
+    auto t = ParseTokenizerConfig(text, "finding.yaml");
+    ASSERT_FALSE(t.ok()) << entry.path();
+    EXPECT_NE(t.status().message().find("finding.yaml"), std::string::npos) << t.status().message();
+    ++seen;
+  }
+  EXPECT_GT(seen, 0);
 }
 
 }  // namespace
