@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "app/cli_args.h"
+#include "skeleton/file_io.h"
 #include "app/command.h"
 #include "skeleton/feature_stats.h"
 #include "skeleton/features.h"
@@ -386,8 +387,7 @@ anyrig::Status ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam
   int64_t recorded_ns = 0;
   for (const auto& [name, t] : by_name) recorded_ns += t.self_ns;
 
-  std::ofstream out(o.profile);
-  if (!out) return anyrig::Status::Error(o.profile + ": cannot write the profile");
+  std::ostringstream out;  // written whole at the end (WriteFileAtomically)
   const double n = o.steps, wall_ms = 1e3 * wall / n;
   out << "Profile of " << o.steps << " training steps (LibTorch " << TORCH_VERSION
       << " profiler, CPU ops, " << at::get_num_threads() << " threads, batch " << o.batch << " x "
@@ -435,7 +435,7 @@ anyrig::Status ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam
         << Fixed(t.self_ns / 1e6 / n, 2) << " | " << Fixed(100.0 * t.self_ns / 1e9 / wall, 1)
         << " |\n";
   }
-  return out ? anyrig::Status::Ok() : anyrig::Status::Error(o.profile + ": write failed");
+  return anyrig::WriteFileAtomically(o.profile, out.str());
 }
 
 // ---- The command. ----

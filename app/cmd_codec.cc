@@ -146,7 +146,8 @@ int RunTokenize(const std::vector<std::string>& args) {
   const auto specs = With({{"-o", "-o", "OUT.h5", "output tokens file (required)"},
                            {"--manifest", "", "FILE", "tokenize every clip of a manifest split"},
                            {"--split", "", "S", "manifest split (default train)"},
-                           {"--resume", "", "", "continue an interrupted --manifest run"}});
+                           {"--resume", "", "", "continue an interrupted --manifest run"},
+                           {"--save-every", "", "S", "seconds between progress saves in OUT.partial (default 20)"}});
   ParsedArgs p;
   int code = 0;
   if (!Parse(args, 1, specs, kTokenizeUsage, &p, &code)) return code;
@@ -201,6 +202,16 @@ int RunTokenize(const std::vector<std::string>& args) {
   }
   // Progress survives a kill in OUT.partial (written atomically every 20 s); --resume reads it.
   const std::string partial = out + ".partial";
+  double save_every = 20;
+  try {
+    size_t used = 0;
+    const std::string v = p.Get("--save-every", "20");
+    save_every = std::stod(v, &used);
+    if (used != v.size() || save_every < 0) throw std::invalid_argument(v);
+  } catch (const std::exception&) {
+    std::cerr << "anyrig tokenize: --save-every needs seconds >= 0, got '" << p.Get("--save-every") << "'\n";
+    return kExitUsage;
+  }
   std::map<std::string, bool> done;
   if (p.Has("--resume") && access(partial.c_str(), R_OK) == 0) {
     auto previous = anyrig::train::ReadTokensFile(partial);
@@ -222,7 +233,7 @@ int RunTokenize(const std::vector<std::string>& args) {
   for (const auto& e : selected) {
     ++index;
     if (done.count(e.file)) continue;
-    auto clip = s.codec->PrepareClip(root + e.file);
+    auto clip = s.codec->PrepareClip(!e.file.empty() && e.file[0] == '/' ? e.file : root + e.file);
     if (!clip.ok()) {
       std::cerr << "\nanyrig tokenize: " << clip.status().message() << "\n";
       return kExitInput;
@@ -240,7 +251,7 @@ int RunTokenize(const std::vector<std::string>& args) {
               << index << "/" << selected.size() << " " << e.file.substr(0, 40)
               << std::string(10, ' ') << std::flush;
     const auto now = std::chrono::steady_clock::now();
-    if (std::chrono::duration<double>(now - last_save).count() > 20) {
+    if (std::chrono::duration<double>(now - last_save).count() >= save_every) {
       const Status w = anyrig::train::WriteTokensFile(partial, file);
       if (!w.ok()) std::cerr << "\nanyrig tokenize: progress not saved: " << w.message() << "\n";
       last_save = now;

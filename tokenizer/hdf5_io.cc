@@ -1,9 +1,12 @@
 #include "tokenizer/hdf5_io.h"
 
 #include <hdf5.h>
+#include <dirent.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
 
 namespace anyrig::tokenizer {
@@ -43,10 +46,31 @@ hid_t OpenObject(hid_t file, const std::string& object) {
   return H5Oopen(file, object.empty() ? "/" : object.c_str(), H5P_DEFAULT);
 }
 
+// PATH.tmpPID files of writers that were killed (their process is gone): removed, so an
+// interrupted run leaves nothing behind once the next write of the same file starts.
+void RemoveStaleTemporaries(const std::string& path) {
+  const size_t slash = path.rfind('/');
+  const std::string folder = slash == std::string::npos ? "." : path.substr(0, slash);
+  const std::string prefix = (slash == std::string::npos ? path : path.substr(slash + 1)) + ".tmp";
+  DIR* dir = opendir(folder.c_str());
+  if (dir == nullptr) return;
+  while (dirent* e = readdir(dir)) {
+    const std::string name = e->d_name;
+    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string pid = name.substr(prefix.size());
+    if (pid.find_first_not_of("0123456789") != std::string::npos || pid.size() > 9) continue;
+    if (kill(static_cast<pid_t>(std::stol(pid)), 0) != 0 && errno == ESRCH) {
+      std::remove((folder + "/" + name).c_str());
+    }
+  }
+  closedir(dir);
+}
+
 }  // namespace
 
 Result<std::unique_ptr<Hdf5Writer>> Hdf5Writer::Create(const std::string& path) {
   Silence();
+  RemoveStaleTemporaries(path);
   std::unique_ptr<Hdf5Writer> w(new Hdf5Writer());
   w->path_ = path;
   w->temp_ = path + ".tmp" + std::to_string(getpid());
