@@ -31,6 +31,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "skeleton/escape.h"
 #include "skeleton/features.h"
 #include "skeleton/file_io.h"
 #include "skeleton/rotation.h"
@@ -112,15 +113,7 @@ const char* ParseDouble(const char* begin, const char* end, double* value) {
   return ptr;
 }
 
-std::string Quote(std::string_view s) {
-  constexpr size_t kMax = 40;
-  std::string out(s.substr(0, kMax));
-  for (char& c : out) {
-    if (static_cast<unsigned char>(c) < 32) c = '?';
-  }
-  if (s.size() > kMax) out += "...";
-  return "'" + out + "'";
-}
+std::string Quote(std::string_view s) { return "'" + EscapeForMessage(s, 40) + "'"; }
 
 class BvhParser {
  public:

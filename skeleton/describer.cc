@@ -12,6 +12,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "skeleton/escape.h"
 #include "skeleton/file_io.h"
 
 namespace anyrig {
@@ -1337,7 +1338,7 @@ Result<JointDescriptionOverride> ParseJointOverride(const YAML::Node& node,
     if (!value.IsScalar()) return Status::Error(where + ": expected a single value");
     const std::string v = value.as<std::string>();
     auto bad = [&](const std::string& expected) {
-      return Status::Error(where + ": '" + v + "' is not " + expected);
+      return Status::Error(where + ": '" + EscapeForMessage(v) + "' is not " + expected);
     };
     if (key == "text") {
       o.text = v;
@@ -1360,7 +1361,7 @@ Result<JointDescriptionOverride> ParseJointOverride(const YAML::Node& node,
       }
       (key == "pair" ? o.pair : o.digit) = static_cast<int>(n);
     } else {
-      return Status::Error(At(source, kv.first) + ": unknown key '" + path + "." + key +
+      return Status::Error(At(source, kv.first) + ": unknown key '" + EscapeForMessage(path + "." + key, 120) +
                            "' (expected text, side, part, pair, level, segment, digit, role)");
     }
   }
@@ -1387,7 +1388,7 @@ Result<DescriptionOverrides> ReadDescriptionOverridesString(const std::string& y
       if (key == "format") {
         const std::string v = kv.second.as<std::string>();
         if (v != "anyrig-joint-descriptions/1") {
-          return Status::Error(At(source, kv.second) + ": format: '" + v +
+          return Status::Error(At(source, kv.second) + ": format: '" + EscapeForMessage(v) +
                                "' is not anyrig-joint-descriptions/1");
         }
       } else if (key == "rig") {
@@ -1407,7 +1408,7 @@ Result<DescriptionOverrides> ReadDescriptionOverridesString(const std::string& y
           out.joints[name] = *o;
         }
       } else {
-        return Status::Error(At(source, kv.first) + ": unknown key '" + key +
+        return Status::Error(At(source, kv.first) + ": unknown key '" + EscapeForMessage(key) +
                              "' (expected format, rig, joints)");
       }
     }

@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "skeleton/escape.h"
 #include "skeleton/file_io.h"
 #include "skeleton/kinematics.h"
 
@@ -87,7 +88,7 @@ class Reader {
     std::string where = file_;
     const YAML::Mark mark = node.Mark();
     if (mark.line >= 0) where += ":" + std::to_string(mark.line + 1);
-    return Status::Error(where + ": key '" + path + "': " + what);
+    return Status::Error(where + ": key '" + EscapeForMessage(path, 120) + "': " + what);
   }
 
   // Every key of `map` must be in `allowed`.
@@ -120,7 +121,7 @@ class Reader {
     try {
       *out = node.as<double>();
     } catch (const YAML::Exception&) {
-      return Error(path, node, "expected a number, got '" + node.as<std::string>() + "'");
+      return Error(path, node, "expected a number, got '" + EscapeForMessage(node.as<std::string>()) + "'");
     }
     if (!std::isfinite(*out)) return Error(path, node, "expected a finite number");
     return Status::Ok();
@@ -131,7 +132,7 @@ class Reader {
     try {
       *out = node.as<int>();
     } catch (const YAML::Exception&) {
-      return Error(path, node, "expected an integer, got '" + node.as<std::string>() + "'");
+      return Error(path, node, "expected an integer, got '" + EscapeForMessage(node.as<std::string>()) + "'");
     }
     return Status::Ok();
   }
@@ -232,7 +233,7 @@ class Reader {
         spec->kind = ReferencePoseKind::kPinned;
       } else {
         return Error(Join(path, "from"), node["from"],
-                     "expected auto, rest, frame or pinned, got '" + kind + "'");
+                     "expected auto, rest, frame or pinned, got '" + EscapeForMessage(kind) + "'");
       }
     } else if (node["rotations"]) {
       spec->kind = ReferencePoseKind::kPinned;

@@ -1,5 +1,7 @@
 #include "tokenizer/config_fields.h"
 
+#include "skeleton/escape.h"
+
 #include <yaml-cpp/yaml.h>
 
 #include <set>
@@ -21,7 +23,7 @@ Status ReadField(const YAML::Node& node, const ConfigField& f, const std::string
       *std::get<std::string*>(f.value) = node.as<std::string>();
     }
   } catch (const YAML::Exception&) {
-    return Status::Error(where + ": '" + node.Scalar() + "' is not of the expected type");
+    return Status::Error(where + ": '" + EscapeForMessage(node.Scalar()) + "' is not of the expected type");
   }
   return Status::Ok();
 }
@@ -54,13 +56,13 @@ Status ParseConfigFields(const std::string& yaml, const std::string& source,
   // names the file and line, never an exception out of here.
   try {
     for (const auto& kv : root) {
-      const std::string key = kv.first.as<std::string>();
+      const std::string key = EscapeForMessage(kv.first.as<std::string>());
       const int line = kv.first.Mark().line + 1;
       const std::string where = source + ":" + std::to_string(line) + ": " + key;
       if (sections.count(key)) {
         if (!kv.second.IsMap()) return Status::Error(where + ": expected a mapping");
         for (const auto& inner : kv.second) {
-          const std::string sub = inner.first.as<std::string>();
+          const std::string sub = EscapeForMessage(inner.first.as<std::string>());
           const std::string sub_where =
               source + ":" + std::to_string(inner.first.Mark().line + 1) + ": " + key + "." + sub;
           const ConfigField* found = nullptr;

@@ -358,6 +358,13 @@ TEST(BvhErrorTest, BinaryFile) {
   EXPECT_CONTAINS(ReadError(binary), "bad.bvh:1: binary data");
 }
 
+// Bytes of the file that an error quotes reach the terminal escaped, never raw.
+TEST(BvhErrorTest, QuotedBytesAreEscaped) {
+  const std::string message = ReadError("HIERARCHY\nROOT \x1b[31mred\xff\n");
+  EXPECT_CONTAINS(message, "\\x1b[31mred\\xff");
+  for (unsigned char c : message) EXPECT_TRUE(c >= 0x20 && c < 0x7f) << static_cast<int>(c);
+}
+
 TEST(BvhErrorTest, NotABvhFile) {
   EXPECT_CONTAINS(ReadError("hello world\n"), "bad.bvh:1: expected HIERARCHY, found 'hello'");
 }
