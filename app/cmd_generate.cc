@@ -242,7 +242,8 @@ int RunGenerate(const std::vector<std::string>& args) {
       ++failures;
       continue;
     }
-    auto rig = (*codec)->PrepareRig(bvh->skeleton, bvh->motion, prompt.rig);
+    auto rig = (*codec)->PrepareRig(bvh->skeleton, bvh->motion, prompt.rig,
+                                    anyrig::train::DescriptionOverridesFor(prompt.rig));
     if (!rig.ok()) {
       std::cerr << who << ": " << prompt.where << ": " << rig.status().message() << "\n";
       ++failures;

@@ -1,5 +1,6 @@
 #include "tokenizer/network.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "skeleton/features.h"
@@ -38,6 +39,19 @@ SelfAttentionImpl::SelfAttentionImpl(int width, int heads) : heads_(heads) {
 
 torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x) {
   const int64_t N = x.size(0), L = x.size(1), d = x.size(2), dh = d / heads_;
+  // The scores are [N, H, L, L]: for a rig of thousands of joints that is gigabytes, so the
+  // sequences go through in chunks whose scores stay under kMaxScoreBytes (bounded memory,
+  // the same result). Ordinary rigs run in one chunk.
+  constexpr int64_t kMaxScoreBytes = 256LL << 20;
+  const int64_t per_sequence = std::max<int64_t>(1, heads_ * L * L * 4);
+  const int64_t chunk = std::max<int64_t>(1, kMaxScoreBytes / per_sequence);
+  if (N > chunk) {
+    std::vector<torch::Tensor> parts;
+    for (int64_t start = 0; start < N; start += chunk) {
+      parts.push_back(forward(x.narrow(0, start, std::min(chunk, N - start))));
+    }
+    return torch::cat(parts);
+  }
   // [N, L, 3, H, dh] -> 3 x [N, H, L, dh]
   // unbind, not three selects: backward then writes one gradient instead of three full ones
   const std::vector<torch::Tensor> qkv =

@@ -35,6 +35,19 @@ torch::Tensor RandomFeatures(int64_t B, int64_t T, int64_t J, uint64_t seed = 1)
   return torch::randn({B, T, J, kDynamicFeatureDim});
 }
 
+// A rig of thousands of joints makes the spatial scores [frames, heads, J, J] gigabytes; the
+// attention then runs in chunks of sequences with the same result as one at a time.
+TEST(NetworkTest, AttentionOverManyJointsRunsInChunksWithTheSameResult) {
+  torch::manual_seed(0);
+  SelfAttention attention(8, 2);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::randn({30, 1100, 8});  // 2 x 1100^2 x 4 B = 9.7 MB a sequence
+  const torch::Tensor all = attention->forward(x);      // -> chunks of 27 sequences
+  for (int64_t n : {0, 26, 27, 29}) {
+    EXPECT_TRUE(torch::allclose(all[n], attention->forward(x.narrow(0, n, 1))[0], 1e-5, 1e-6)) << n;
+  }
+}
+
 TEST(NetworkTest, ShapesOnSyntheticRigsOfAnySize) {
   torch::NoGradGuard no_grad;
   const TokenizerConfig config = TinyConfig();
