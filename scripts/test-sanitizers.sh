@@ -11,6 +11,6 @@ FLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-fr
 cmake -S . -B "$B" -DANYRIG_WITH_TORCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS="$FLAGS" -DCMAKE_C_FLAGS="$FLAGS" \
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" > /dev/null
-cmake --build "$B" -j "$(nproc)" > "$B.log" 2>&1 || { tail -40 "$B.log"; exit 1; }
+cmake --build "$B" -j "$(nproc)" > "$B/build.log" 2>&1 || { tail -40 "$B/build.log"; exit 1; }
 cd "$B" && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --output-on-failure -j "$(nproc)" --timeout 900
