@@ -240,18 +240,21 @@ Status Communicator::AllReduceGradients(const std::vector<torch::Tensor>& params
   return Status::Ok();
 }
 
-Status Communicator::AllReduceSum(const std::vector<torch::Tensor>& tensors) {
+Status Communicator::RunFlat(const std::vector<torch::Tensor>& tensors, bool broadcast) {
   if (world_ == 1) return Status::Ok();
   const auto start = Clock::now();
   torch::NoGradGuard no_grad;
+  // Gloo moves numbers, not bools: a broadcast travels as float64 (exact for float32, int64
+  // step counts below 2^53 and bools), a sum as float32.
+  const torch::ScalarType type = broadcast ? torch::kDouble : torch::kFloat;
   std::vector<torch::Tensor> views;
-  for (const torch::Tensor& t : tensors) views.push_back(t.to(torch::kFloat).reshape(-1));
+  for (const torch::Tensor& t : tensors) views.push_back(t.to(type).reshape(-1));
   std::vector<torch::Tensor> one = {torch::cat(views)};
   try {
-    group_->gloo->allreduce(one)->wait(
-        std::chrono::milliseconds(static_cast<int64_t>(timeout_ * 1000)));
+    auto work = broadcast ? group_->gloo->broadcast(one) : group_->gloo->allreduce(one);
+    work->wait(std::chrono::milliseconds(static_cast<int64_t>(timeout_ * 1000)));
   } catch (const std::exception& e) {
-    return Fail("all-reduce", e);
+    return Fail(broadcast ? "broadcast" : "all-reduce", e);
   }
   int64_t at = 0;
   for (const torch::Tensor& t : tensors) {
@@ -261,6 +264,35 @@ Status Communicator::AllReduceSum(const std::vector<torch::Tensor>& tensors) {
   }
   seconds_ += std::chrono::duration<double>(Clock::now() - start).count();
   return Status::Ok();
+}
+
+Status Communicator::AllReduceSum(const std::vector<torch::Tensor>& tensors) {
+  return RunFlat(tensors, false);
+}
+
+Status Communicator::Broadcast(const std::vector<torch::Tensor>& tensors) {
+  return RunFlat(tensors, true);
+}
+
+Status Communicator::BroadcastStart(const torch::nn::Module& network, const Adam& adam,
+                                    int64_t* step) {
+  if (world_ == 1) return Status::Ok();
+  std::vector<torch::Tensor> all;
+  for (const auto& p : network.named_parameters(true)) all.push_back(p.value());
+  for (const auto& b : network.named_buffers(true)) all.push_back(b.value());
+  for (const torch::Tensor& m : adam.moments()) all.push_back(m);
+  torch::Tensor step_tensor = torch::full({1}, static_cast<double>(*step), torch::kDouble);
+  all.push_back(step_tensor);
+  Status s = Broadcast(all);
+  if (s.ok()) *step = static_cast<int64_t>(step_tensor.item<double>());
+  return s;
+}
+
+Result<int> Communicator::AgreeOn(int choice) {
+  torch::Tensor t = torch::full({1}, static_cast<double>(choice), torch::kDouble);
+  Status s = Broadcast({t});
+  if (!s.ok()) return s;
+  return static_cast<int>(t.item<double>());
 }
 
 Result<std::vector<torch::Tensor>> Communicator::AllGatherRows(const torch::Tensor& rows) {
@@ -296,31 +328,6 @@ Result<std::vector<torch::Tensor>> Communicator::AllGatherRows(const torch::Tens
   }
   seconds_ += std::chrono::duration<double>(Clock::now() - start).count();
   return result;
-}
-
-Status Communicator::Broadcast(const std::vector<torch::Tensor>& tensors) {
-  if (world_ == 1) return Status::Ok();
-  const auto start = Clock::now();
-  torch::NoGradGuard no_grad;
-  // Gloo moves numbers, not bools: everything travels as float64 in one message (exact for
-  // float32, int64 step counts below 2^53 and bools).
-  std::vector<torch::Tensor> views;
-  for (const torch::Tensor& t : tensors) views.push_back(t.to(torch::kDouble).reshape(-1));
-  std::vector<torch::Tensor> one = {torch::cat(views)};
-  try {
-    group_->gloo->broadcast(one)->wait(
-        std::chrono::milliseconds(static_cast<int64_t>(timeout_ * 1000)));
-  } catch (const std::exception& e) {
-    return Fail("broadcast", e);
-  }
-  int64_t at = 0;
-  for (const torch::Tensor& t : tensors) {
-    torch::Tensor out = t;
-    out.copy_(one[0].narrow(0, at, t.numel()).view_as(t));
-    at += t.numel();
-  }
-  seconds_ += std::chrono::duration<double>(Clock::now() - start).count();
-  return Status::Ok();
 }
 
 }  // namespace anyrig::train

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "skeleton/status.h"
+#include "train/adam.h"
 
 namespace anyrig::train {
 
@@ -62,6 +63,11 @@ class Communicator {
   Result<std::vector<torch::Tensor>> AllGatherRows(const torch::Tensor& rows);
   // Copies rank 0's values of `tensors` into every rank's, in place.
   Status Broadcast(const std::vector<torch::Tensor>& tensors);
+  // The start of a run: rank 0's weights, buffers, Adam moments and step on every rank (so a
+  // run resumes from rank 0's checkpoint with any number of ranks).
+  Status BroadcastStart(const torch::nn::Module& network, const Adam& adam, int64_t* step);
+  // Rank 0's `choice` on every rank (e.g. its clock's RunSchedule::Action).
+  Result<int> AgreeOn(int choice);
 
   double communication_seconds() const { return seconds_; }  // spent in collectives so far
 
@@ -69,6 +75,9 @@ class Communicator {
   struct Group;
   Communicator(int rank, int world, double timeout, std::unique_ptr<Group> group);
   Status Fail(const std::string& what, const std::exception& e) const;
+  // `tensors` flattened into one message, all-reduced (sum) or broadcast from rank 0, and
+  // copied back in place.
+  Status RunFlat(const std::vector<torch::Tensor>& tensors, bool broadcast);
 
   int rank_ = 0, world_ = 1;
   double timeout_ = 0, seconds_ = 0;

@@ -287,17 +287,8 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   for (const std::string& f : o.freeze) key_text += " freeze " + f;
   auto comm = Communicator::Connect(o.distributed, key_text);
   if (!comm.ok()) return comm.status();
-  if ((*comm)->world() > 1) {
-    std::vector<torch::Tensor> all;
-    for (auto& p : model->network->named_parameters(true)) all.push_back(p.value());
-    for (auto& b : model->network->named_buffers(true)) all.push_back(b.value());
-    for (const torch::Tensor& m : adam.moments()) all.push_back(m);
-    torch::Tensor step_tensor = torch::full({1}, static_cast<double>(step), torch::kDouble);
-    all.push_back(step_tensor);
-    Status s = (*comm)->Broadcast(all);
-    if (!s.ok()) return s;
-    step = static_cast<int64_t>(step_tensor.item<double>());
-  }
+  Status started = (*comm)->BroadcastStart(*model->network, adam, &step);
+  if (!started.ok()) return started;
   const int rank = (*comm)->rank(), world = (*comm)->world();
   for (const std::string& why : corpus->skipped) log << "skipped " << why << "\n";
   log << "train tokenizer: config " << cfg.name << ", " << model->ParameterCount()
@@ -390,11 +381,9 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
           << std::flush;
     }
     // Rank 0's clock decides for every rank.
-    torch::Tensor action = torch::full(
-        {1}, static_cast<double>(static_cast<int>(schedule.AfterStep(step >= last))), torch::kDouble);
-    Status agreed = (*comm)->Broadcast({action});
-    if (!agreed.ok()) return agreed.WithPrefix("step " + std::to_string(step));
-    const auto decided = static_cast<RunSchedule::Action>(static_cast<int>(action.item<double>()));
+    auto agreed = (*comm)->AgreeOn(static_cast<int>(schedule.AfterStep(step >= last)));
+    if (!agreed.ok()) return agreed.status().WithPrefix("step " + std::to_string(step));
+    const auto decided = static_cast<RunSchedule::Action>(*agreed);
     if (decided == RunSchedule::Action::kCheckpoint) {
       Status s = save(false);
       if (!s.ok()) return s;
