@@ -92,6 +92,9 @@ std::vector<OptionSpec> RunOptionSpecs(Model model, Run run) {
   if (gen) {
     specs.push_back({"--tokenizer", "", "MODEL", "the tokenizer whose tokens it learns (default " +
                      anyrig::train::DefaultTokenizerPath() + ")"});
+    specs.push_back({"--new-tokenizer", "", "", std::string("the ") + (tune ? "--from" : "--init-from") +
+                     " generator learnt another tokenizer's tokens (an earlier version of "
+                     "--tokenizer, same layers and codes): continue it on the new ones"});
   }
   const std::vector<OptionSpec> shared = {
       {"--out", "", "DIR", "output folder: checkpoint.h5, model.h5, train.log (required)"},
@@ -140,6 +143,7 @@ bool ParseRunOptions(const ParsedArgs& p, const std::string& who, Model model, R
   o->resume = p.Has("--resume");
   o->half_model = p.Has("--half");
   o->quiet = p.Has("--quiet");
+  o->new_tokenizer = p.Has("--new-tokenizer");
   o->corpus.cache = p.Get("--cache");
   o->corpus.profiles_dir = p.Get("--profiles");
   const std::string vs = p.Get("--validation-split", "test");

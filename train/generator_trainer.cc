@@ -445,9 +445,17 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
     for (auto& p : model->network->named_parameters(true)) {
       if (!o.reinitialize) p.value().copy_(src[p.key()]);
     }
-    if (source->vocabulary().tokenizer_hash != vocabulary.tokenizer_hash) {
+    if (source->vocabulary().tokenizer_hash != vocabulary.tokenizer_hash && !o.new_tokenizer) {
       return Status::Error(o.init_from + " was trained on the tokens of another tokenizer than " +
-                           tokenizer_path);
+                           tokenizer_path + " (--new-tokenizer continues it on the new tokens)");
+    }
+    if (source->vocabulary().layers != vocabulary.layers ||
+        source->vocabulary().codebook_size != vocabulary.codebook_size) {
+      return Status::Error(o.init_from + " learnt " + std::to_string(source->vocabulary().layers) +
+                           " layers of " + std::to_string(source->vocabulary().codebook_size) +
+                           " codes; " + tokenizer_path + " gives " +
+                           std::to_string(vocabulary.layers) + " of " +
+                           std::to_string(vocabulary.codebook_size));
     }
   } else {
     model = std::make_unique<generator::GeneratorModel>(*config, vocabulary, o.seed);

@@ -36,6 +36,9 @@ struct RunOptions {
   int holdout_every = 0;
   bool reinitialize = false;   // the init_from model's config and statistics, fresh weights
                                // (the no-pre-training baseline of the same budget)
+  // Generator only: the init_from generator learnt the tokens of another tokenizer (an earlier
+  // version of the one given, same layers and codebook size) and continues on the new tokens.
+  bool new_tokenizer = false;
 
   DistributedOptions distributed;
 };

@@ -15,6 +15,7 @@
 #include "generator/model.h"
 #include "tests/train/train_test_util.h"
 #include "train/generator_trainer.h"
+#include "train/motion_codec.h"
 #include "train/trainer.h"
 
 namespace anyrig::train {
@@ -294,6 +295,54 @@ TEST_F(FineTuneTest, TheGeneratorTunesOnCaptionedClipsWithItsPartsFrozen) {
   s = TrainGenerator(t, log);
   ASSERT_FALSE(s.ok());
   EXPECT_TRUE(Contains(s.message(), "no training clip with a caption")) << s.message();
+}
+
+TEST_F(FineTuneTest, TheGeneratorContinuesOnTheTokensOfAFurtherTrainedTokenizerOnlyWhenAsked) {
+  std::ofstream(pretrain_ + "/fox_walk.txt") << "a fox walks\n";
+  std::ofstream(pretrain_ + "/human_bandai_walk.txt") << "a person walks\n";
+  TrainGeneratorOptions g;
+  g.config = SourceFile("configs/generator/tiny.yaml");
+  g.tokenizer = base_;
+  g.out_dir = dir_.File("generator");
+  g.steps = 2;
+  g.threads = 1;
+  g.quiet = true;
+  g.validation_split = "";
+  g.corpus.folder = pretrain_;
+  std::ostringstream log;
+  ASSERT_TRUE(TrainGenerator(g, log).ok()) << log.str();
+  // the tokenizer trained two steps further: another model hash
+  TrainTokenizerOptions more = Base("pretrained_more", 5);
+  more.init_from = base_;
+  more.corpus.folder = pretrain_;
+  Train(more);
+  TrainGeneratorOptions c = g;
+  c.tokenizer = more.out_dir + "/model.h5";
+  c.init_from = g.out_dir + "/model.h5";
+  c.out_dir = dir_.File("generator_continued");
+  Status s = TrainGenerator(c, log);
+  ASSERT_FALSE(s.ok());
+  EXPECT_TRUE(Contains(s.message(), "another tokenizer")) << s.message();
+  EXPECT_TRUE(Contains(s.message(), "--new-tokenizer")) << s.message();
+  EXPECT_FALSE(std::filesystem::exists(c.out_dir + "/model.h5"));
+  c.new_tokenizer = true;
+  s = TrainGenerator(c, log);
+  ASSERT_TRUE(s.ok()) << s.message() << log.str();
+  auto before = generator::LoadGeneratorModel(c.init_from);
+  auto after = generator::LoadGeneratorModel(c.out_dir + "/model.h5");
+  ASSERT_TRUE(before.ok() && after.ok());
+  auto codec = MotionCodec::Load(c.tokenizer, testing_support::Encoder());
+  ASSERT_TRUE(codec.ok()) << codec.status().message();
+  EXPECT_EQ((*after)->vocabulary().tokenizer_hash, (*codec)->model_hash());
+  EXPECT_NE((*after)->vocabulary().tokenizer_hash, (*before)->vocabulary().tokenizer_hash);
+  // it started from the old weights (a fresh model of seed 0 would differ by far more)
+  double moved = 0, norm = 0;
+  auto pb = (*before)->network->named_parameters(), pa = (*after)->network->named_parameters();
+  for (const auto& p : pb) {
+    moved += (pa[p.key()] - p.value()).pow(2).sum().item<double>();
+    norm += p.value().pow(2).sum().item<double>();
+  }
+  EXPECT_LT(moved, 0.05 * norm) << moved << " of " << norm;
 }
 
 }  // namespace
