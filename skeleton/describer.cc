@@ -14,6 +14,7 @@
 
 #include "skeleton/escape.h"
 #include "skeleton/file_io.h"
+#include "skeleton/yaml_error.h"
 
 namespace anyrig {
 namespace {
@@ -1376,7 +1377,7 @@ Result<DescriptionOverrides> ReadDescriptionOverridesString(const std::string& y
   try {
     root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    return Status::Error(source + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    return Status::Error(source + ":" + std::to_string(e.mark.line + 1) + ": " + YamlErrorText(e));
   }
   DescriptionOverrides out;
   out.source = source;
@@ -1413,7 +1414,7 @@ Result<DescriptionOverrides> ReadDescriptionOverridesString(const std::string& y
       }
     }
   } catch (const YAML::Exception& e) {
-    return Status::Error(source + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    return Status::Error(source + ":" + std::to_string(e.mark.line + 1) + ": " + YamlErrorText(e));
   }
   return out;
 }

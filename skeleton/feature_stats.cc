@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "skeleton/file_io.h"
+#include "skeleton/yaml_error.h"
 
 namespace anyrig {
 namespace {
@@ -319,7 +320,7 @@ Result<FeatureStats> FeatureStatsFromYaml(const std::string& text, const std::st
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    return Status::Error(name + ":" + std::to_string(e.mark.line + 1) + ": invalid YAML: " + e.msg);
+    return Status::Error(name + ":" + std::to_string(e.mark.line + 1) + ": invalid YAML: " + YamlErrorText(e));
   }
   const StrictReader reader(name);
   if (Status s =

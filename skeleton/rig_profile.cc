@@ -13,6 +13,7 @@
 #include "skeleton/escape.h"
 #include "skeleton/file_io.h"
 #include "skeleton/kinematics.h"
+#include "skeleton/yaml_error.h"
 
 namespace anyrig {
 
@@ -374,7 +375,7 @@ Result<RigProfile> ParseRigProfile(const std::string& yaml_text, const std::stri
   try {
     root = YAML::Load(yaml_text);
   } catch (const YAML::Exception& e) {
-    return Status::Error(name + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    return Status::Error(name + ":" + std::to_string(e.mark.line + 1) + ": " + YamlErrorText(e));
   }
   RigProfile profile;
   profile.file = name;
@@ -383,7 +384,7 @@ Result<RigProfile> ParseRigProfile(const std::string& yaml_text, const std::stri
     Status s = reader.Profile(root, &profile);
     if (!s.ok()) return s;
   } catch (const YAML::Exception& e) {
-    return Status::Error(name + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    return Status::Error(name + ":" + std::to_string(e.mark.line + 1) + ": " + YamlErrorText(e));
   }
   return profile;
 }

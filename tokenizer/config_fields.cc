@@ -1,6 +1,7 @@
 #include "tokenizer/config_fields.h"
 
 #include "skeleton/escape.h"
+#include "skeleton/yaml_error.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -45,7 +46,7 @@ Status ParseConfigFields(const std::string& yaml, const std::string& source,
   try {
     root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    return Status::Error(source + ": line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    return Status::Error(source + ": line " + std::to_string(e.mark.line + 1) + ": " + YamlErrorText(e));
   }
   if (!root.IsMap()) return Status::Error(source + ": expected a mapping of config sections");
   std::set<std::string> sections;
@@ -85,7 +86,7 @@ Status ParseConfigFields(const std::string& yaml, const std::string& source,
     }
   } catch (const YAML::Exception& e) {
     return Status::Error(source + ": line " + std::to_string(e.mark.line + 1) +
-                         ": keys must be plain names (" + e.msg + ")");
+                         ": keys must be plain names (" + YamlErrorText(e) + ")");
   }
   return Status::Ok();
 }

@@ -495,6 +495,31 @@ TEST(BvhErrorTest, TooManyFrames) {
   EXPECT_CONTAINS(ReadError(kChain, options), "bad.bvh:25: more than max_frames 1 frames");
 }
 
+// Resource bounds: a 100 MB line is an error or a correct result, its message quotes a few
+// dozen bytes of it, and nothing beyond the text and one line's numbers is held.
+TEST(BvhBoundsTest, AHundredMegabyteFrameLineIsAnErrorThatQuotesLittle) {
+  std::string line;
+  line.reserve(100 << 20);
+  while (line.size() < (100u << 20)) line += "0.5 ";
+  const std::string message = ReadError(Replace(kChain, "1 2 3 90 0 0 0 0 0 0 0 0", line));
+  EXPECT_CONTAINS(message, "bad.bvh:25: frame 1 has 26214400 numbers");
+  EXPECT_LT(message.size(), 300u) << message.substr(0, 300);
+}
+
+TEST(BvhBoundsTest, AHundredMegabyteJointNameOrNumberIsAnErrorOrACorrectResult) {
+  const std::string name(100 << 20, 'n');
+  Result<BvhFile> r = ReadBvhString(Replace(kChain, "JOINT Head", "JOINT " + name), "big.bvh");
+  if (r.ok()) {
+    EXPECT_EQ(r->skeleton.names[2], name);
+  } else {
+    EXPECT_LT(r.status().message().size(), 300u);
+  }
+  const std::string digits(100 << 20, '7');
+  const std::string message = ReadError(Replace(kChain, "1 2 3 90", "1 2 3 " + digits));
+  EXPECT_CONTAINS(message, "bad.bvh:25: frame 1 value 4 is not finite");
+  EXPECT_LT(message.size(), 300u) << message.substr(0, 300);
+}
+
 TEST(BvhErrorTest, SecondRoot) {
   const std::string chain = kChain;
   const std::string hierarchy = chain.substr(10, chain.find("MOTION") - 10);

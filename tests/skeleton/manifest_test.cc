@@ -48,6 +48,20 @@ TEST(ManifestTest, ErrorsNameTheLineAndTheProblem) {
   EXPECT_FALSE(ReadManifest("/nonexistent/manifest.jsonl").ok());
 }
 
+TEST(ManifestTest, AHundredMegabyteLineIsReadOrRefusedWithAShortMessage) {
+  // a caption of 100 MB: a correct result; 100 MB of garbage after a good line: an error
+  // naming line 2 that quotes only a few dozen bytes
+  const std::string caption(100 << 20, 'c');
+  auto r = ParseManifest("{\"file\": \"a.bvh\", \"captions\": [\"" + caption + "\"]}\n", "m.jsonl");
+  ASSERT_TRUE(r.ok()) << r.status().message().substr(0, 300);
+  ASSERT_EQ(r->size(), 1u);
+  EXPECT_EQ((*r)[0].captions.at(0).size(), caption.size());
+  auto bad = ParseManifest("{\"file\": \"a.bvh\"}\n" + std::string(100 << 20, '\x01'), "m.jsonl");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("m.jsonl:2"), std::string::npos) << bad.status().message().substr(0, 300);
+  EXPECT_LT(bad.status().message().size(), 300u) << bad.status().message().substr(0, 300);
+}
+
 TEST(ManifestTest, ReadsTheSharedManifest) {
   const std::string path = std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl";
   auto entries = ReadManifest(path);

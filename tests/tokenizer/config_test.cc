@@ -83,6 +83,16 @@ TEST(ConfigTest, DefaultsValidate) {
   EXPECT_EQ(TokenizerConfigToYaml(*back), TokenizerConfigToYaml(defaults));
 }
 
+TEST(ConfigTest, DeepNestingAndHugeLinesAreErrorsNamingTheFile) {
+  const std::string deep = "model:\n  width: " + std::string(100000, '[') + std::string(100000, ']') + "\n";
+  const std::string m = ParseError(deep);
+  EXPECT_TRUE(Contains(m, "test.yaml: line 2")) << m;
+  EXPECT_TRUE(Contains(m, "nested more than 500 levels deep")) << m;
+  const std::string huge = ParseError("name: x\nmodel:\n  width: " + std::string(100 << 20, '9') + "\n");
+  EXPECT_TRUE(Contains(huge, "model.width")) << huge.substr(0, 300);
+  EXPECT_LT(huge.size(), 300u) << huge.substr(0, 300);
+}
+
 TEST(ConfigTest, UnknownKeysNameTheFileLineAndDottedPath) {
   const std::string m = ParseError("name: x\nmodel:\n  width: 16\n  widht: 16\n");
   EXPECT_TRUE(Contains(m, "test.yaml:4")) << m;
