@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(anyrig VERSION 0.1.0 LANGUAGES C CXX)  # C is needed by FindHDF5
+project(anyrig VERSION 0.2.0 LANGUAGES C CXX)  # C is needed by FindHDF5
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -14,7 +14,7 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 option(ANYRIG_WITH_TORCH "Build the LibTorch parts (text encoder, models, training)" ON)
 option(ANYRIG_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(ANYRIG_FUZZ "Build only the parsers and their libFuzzer targets (clang; tests/fuzz)" OFF)
+option(ANYRIG_FUZZ "Build only the parsers and loaders and their libFuzzer targets (clang; tests/fuzz)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -34,6 +34,12 @@ if(ANYRIG_FUZZ)
                       -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
   add_subdirectory(skeleton)
+  if(ANYRIG_WITH_TORCH)  # the HDF5 model, checkpoint and tokens loaders (tests/fuzz)
+    find_package(Torch REQUIRED)
+    find_package(HDF5 REQUIRED COMPONENTS C CXX)
+    add_subdirectory(tokenizer)
+    add_subdirectory(generator)
+  endif()
   add_subdirectory(tests/fuzz)
   return()
 endif()

@@ -11,6 +11,7 @@
 #include "app/cli_args.h"
 #include "app/command.h"
 #include "generator/model.h"
+#include "skeleton/escape.h"
 #include "text/sentence_encoder.h"
 #include "tokenizer/config.h"
 #include "tokenizer/hdf5_io.h"
@@ -326,6 +327,28 @@ int RunExport(const std::vector<std::string>& args) {
   return 0;
 }
 
+// `anyrig model upgrade OLD.h5 -o NEW.h5`: a model, checkpoint or tokens file of an anyrig
+// before the integrity header (0.2), rewritten with it.
+int RunUpgrade(const std::vector<std::string>& args) {
+  const std::vector<OptionSpec> specs = {{"-o", "-o", "NEW.h5", "output file (required)"}};
+  auto parsed = anyrig::app::ParseArgs(args, 2, specs);
+  if (!parsed.ok() || parsed->positional.size() != 1 || !parsed->Has("-o")) {
+    std::cerr << "usage: anyrig model upgrade OLD.h5 -o NEW.h5\n";
+    return kExitUsage;
+  }
+  const anyrig::Status s =
+      anyrig::tokenizer::UpgradeLegacyFile(parsed->positional[0], parsed->Get("-o"));
+  if (!s.ok()) {
+    std::cerr << "anyrig model upgrade: " << s.message() << "\n";
+    return kExitInput;
+  }
+  auto r = anyrig::tokenizer::Hdf5Reader::Open(parsed->Get("-o"));
+  auto format = r.ok() ? (*r)->ReadString("", "format") : anyrig::Result<std::string>(r.status());
+  std::cerr << "wrote " << parsed->Get("-o") << " ("
+            << (format.ok() ? anyrig::EscapeForMessage(*format) : format.status().message()) << ")\n";
+  return 0;
+}
+
 // A generator config (it has model.residual_layers) or model file (format anyrig-generator).
 bool IsGenerator(const std::string& path) {
   if (path.size() > 3 && path.substr(path.size() - 3) == ".h5") {
@@ -379,11 +402,14 @@ int GeneratorInfo(const std::string& path) {
 
 int RunModel(const std::vector<std::string>& args) {
   if (args.size() >= 2 && args[1] == "export") return RunExport(args);
+  if (args.size() >= 2 && args[1] == "upgrade") return RunUpgrade(args);
   if (args.size() < 3 || args[1] != "info") {
     std::cout << "usage: anyrig model info CONFIG.yaml|MODEL.h5 [--frames 64] [--joints 24]\n"
                  "  parameters, codebook size, forward GFLOP per window (and a model's hash)\n"
                  "       anyrig model export CHECKPOINT.h5 -o MODEL.h5 [--half]\n"
-                 "  a model file without optimizer state\n";
+                 "  a model file without optimizer state\n"
+                 "       anyrig model upgrade OLD.h5 -o NEW.h5\n"
+                 "  a model, checkpoint or tokens file of an anyrig before 0.2, with the integrity header\n";
     return args.size() >= 2 && (args[1] == "--help" || args[1] == "-h") ? 0 : kExitUsage;
   }
   const std::vector<OptionSpec> specs = {{"--frames", "", "N", "window frames (default 64)"},

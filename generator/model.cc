@@ -2,6 +2,7 @@
 
 #include <set>
 
+#include "skeleton/escape.h"
 #include "tokenizer/hdf5_io.h"
 
 namespace anyrig::generator {
@@ -78,7 +79,7 @@ Result<std::unique_ptr<GeneratorModel>> LoadGeneratorModel(const std::string& pa
   auto format = r.ReadString("", "format");
   if (!format.ok() || *format != "anyrig-generator") {
     return Status::Error(path + ": not an anyrig generator model" +
-                         (format.ok() ? " (format '" + *format + "')" : ""));
+                         (format.ok() ? " (format '" + EscapeForMessage(*format) + "')" : ""));
   }
   auto version = r.ReadInt("", "format_version");
   if (!version.ok()) return version.status();
@@ -124,7 +125,7 @@ Result<std::unique_ptr<GeneratorModel>> LoadGeneratorModel(const std::string& pa
     p.value().copy_(value->to(torch::kFloat));
   }
   for (const std::string& name : r.Datasets("network")) {
-    if (!expected.count(name)) return Status::Error(path + ": unexpected tensor " + name);
+    if (!expected.count(name)) return Status::Error(path + ": unexpected tensor " + EscapeForMessage(name, 200));
   }
   if (state) {
     auto step = r.ReadInt("", "step");

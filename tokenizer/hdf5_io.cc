@@ -8,11 +8,118 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <vector>
+
+#include "skeleton/escape.h"
 
 namespace anyrig::tokenizer {
 namespace {
 
 void Silence() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+
+// The integrity header in the user block: "anyrig-h5 1\nbytes N\ndigest HEX\n", zero-padded.
+constexpr hsize_t kHeaderBytes = 512;
+constexpr char kHeaderMagic[] = "anyrig-h5 1\n";
+constexpr char kHdf5Signature[] = "\x89HDF\r\n\x1a\n";
+
+// A 64-bit digest of a byte stream, 8 bytes at a time (a few GB/s: a 250 MB feature cache
+// costs well under a second).
+class StreamDigest {
+ public:
+  void Update(const unsigned char* p, size_t n) {
+    for (size_t i = 0; i < n; ++i) {
+      word_ |= static_cast<uint64_t>(p[i]) << (8 * filled_);
+      if (++filled_ == 8) Mix();
+    }
+  }
+  std::string Hex() {
+    const uint64_t length = length_ + filled_;
+    if (filled_ > 0) Mix();
+    word_ = length;
+    Mix();
+    char buf[17];
+    std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h_));
+    return buf;
+  }
+
+ private:
+  void Mix() {
+    h_ = (h_ ^ word_) * 0x9E3779B97F4A7C15ULL;
+    h_ ^= h_ >> 29;
+    length_ += 8;
+    word_ = 0;
+    filled_ = 0;
+  }
+  uint64_t h_ = 14695981039346656037ULL, word_ = 0, length_ = 0;
+  int filled_ = 0;
+};
+
+// The digest of `file` from `offset` to its end, and that end.
+bool DigestFrom(FILE* file, long offset, std::string* hex, uint64_t* size) {
+  if (std::fseek(file, offset, SEEK_SET) != 0) return false;
+  StreamDigest digest;
+  std::vector<unsigned char> buffer(1 << 20);
+  uint64_t total = offset;
+  size_t n;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), file)) > 0) {
+    digest.Update(buffer.data(), n);
+    total += n;
+  }
+  if (std::ferror(file)) return false;
+  *hex = digest.Hex();
+  *size = total;
+  return true;
+}
+
+// Writes the header into the closed HDF5 file `temp`'s user block.
+bool WriteHeader(const std::string& temp) {
+  FILE* f = std::fopen(temp.c_str(), "r+b");
+  if (f == nullptr) return false;
+  std::string hex;
+  uint64_t size = 0;
+  bool ok = DigestFrom(f, kHeaderBytes, &hex, &size);
+  std::string header = std::string(kHeaderMagic) + "bytes " + std::to_string(size) + "\ndigest " + hex + "\n";
+  header.resize(kHeaderBytes, '\0');
+  ok = ok && std::fseek(f, 0, SEEK_SET) == 0 && std::fwrite(header.data(), 1, header.size(), f) == header.size();
+  return (std::fclose(f) == 0) && ok;
+}
+
+// Empty when `path` holds an intact file of Hdf5Writer; else what is wrong with it.
+std::string CheckIntegrity(const std::string& path) {
+  FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return "cannot be opened";
+  char header[kHeaderBytes + 1] = {};
+  const size_t got = std::fread(header, 1, kHeaderBytes, f);
+  std::string problem;
+  if (got < sizeof(kHeaderMagic) - 1 || std::memcmp(header, kHeaderMagic, sizeof(kHeaderMagic) - 1) != 0) {
+    problem = std::memcmp(header, kHdf5Signature, 8) == 0 && got >= 8
+                  ? "an HDF5 file without anyrig's integrity header (written by another program, or "
+                    "by anyrig before version 0.2: `anyrig model upgrade OLD -o NEW` converts it)"
+                  : "not an HDF5 file written by anyrig";
+  } else {
+    unsigned long long bytes = 0;
+    char hex[17] = {};
+    if (got < kHeaderBytes ||
+        std::sscanf(header + sizeof(kHeaderMagic) - 1, "bytes %llu\ndigest %16[0-9a-f]\n", &bytes, hex) != 2) {
+      problem = "damaged: its integrity header is unreadable";
+    } else {
+      std::string actual;
+      uint64_t size = 0;
+      if (!DigestFrom(f, kHeaderBytes, &actual, &size)) {
+        problem = "cannot be read";
+      } else if (size < bytes) {
+        problem = "truncated: " + std::to_string(size) + " of the " + std::to_string(bytes) + " bytes written";
+      } else if (size > bytes) {
+        problem = "damaged: " + std::to_string(size) + " bytes where " + std::to_string(bytes) + " were written";
+      } else if (actual != hex) {
+        problem = "damaged: its contents do not match the digest written with them";
+      }
+    }
+  }
+  std::fclose(f);
+  return problem;
+}
 
 class Handle {
  public:
@@ -74,7 +181,9 @@ Result<std::unique_ptr<Hdf5Writer>> Hdf5Writer::Create(const std::string& path) 
   std::unique_ptr<Hdf5Writer> w(new Hdf5Writer());
   w->path_ = path;
   w->temp_ = path + ".tmp" + std::to_string(getpid());
-  w->file_ = H5Fcreate(w->temp_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
+  H5Pset_userblock(fcpl.get(), kHeaderBytes);
+  w->file_ = H5Fcreate(w->temp_.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT);
   if (w->file_ < 0) return Status::Error(path + ": cannot create " + w->temp_);
   w->lcpl_ = H5Pcreate(H5P_LINK_CREATE);
   H5Pset_create_intermediate_group(w->lcpl_, 1);
@@ -106,7 +215,7 @@ Status Hdf5Writer::WriteTensor(const std::string& name, const torch::Tensor& ten
     case torch::kBool: return WriteTensor(name, t.to(torch::kByte));
     case torch::kDouble: type = H5T_NATIVE_DOUBLE; break;
     default:
-      return Status::Error(path_ + ": tensor '" + name + "' has an unsupported type");
+      return Status::Error(path_ + ": tensor '" + EscapeForMessage(name, 200) + "' has an unsupported type");
   }
   std::vector<hsize_t> dims(t.sizes().begin(), t.sizes().end());
   Handle space(dims.empty() ? H5Screate(H5S_SCALAR)
@@ -116,7 +225,7 @@ Status Hdf5Writer::WriteTensor(const std::string& name, const torch::Tensor& ten
                  H5Dclose);
   if (!dataset.ok() ||
       (t.numel() > 0 && H5Dwrite(dataset.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, t.data_ptr()) < 0)) {
-    return Status::Error(path_ + ": cannot write tensor '" + name + "'");
+    return Status::Error(path_ + ": cannot write tensor '" + EscapeForMessage(name, 200) + "'");
   }
   return Status::Ok();
 }
@@ -135,7 +244,7 @@ Status Hdf5Writer::WriteString(const std::string& object, const std::string& nam
               H5Aclose);
   const std::string stored = value.empty() ? std::string(1, '\0') : value;
   if (!attr.ok() || H5Awrite(attr.get(), type.get(), stored.data()) < 0) {
-    return Status::Error(path_ + ": cannot write attribute '" + name + "'");
+    return Status::Error(path_ + ": cannot write attribute '" + EscapeForMessage(name, 200) + "'");
   }
   return Status::Ok();
 }
@@ -149,7 +258,7 @@ Status Hdf5Writer::WriteInt(const std::string& object, const std::string& name, 
                          H5P_DEFAULT),
               H5Aclose);
   if (!attr.ok() || H5Awrite(attr.get(), H5T_NATIVE_INT64, &value) < 0) {
-    return Status::Error(path_ + ": cannot write attribute '" + name + "'");
+    return Status::Error(path_ + ": cannot write attribute '" + EscapeForMessage(name, 200) + "'");
   }
   return Status::Ok();
 }
@@ -163,7 +272,7 @@ Status Hdf5Writer::WriteDouble(const std::string& object, const std::string& nam
                          H5P_DEFAULT),
               H5Aclose);
   if (!attr.ok() || H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value) < 0) {
-    return Status::Error(path_ + ": cannot write attribute '" + name + "'");
+    return Status::Error(path_ + ": cannot write attribute '" + EscapeForMessage(name, 200) + "'");
   }
   return Status::Ok();
 }
@@ -177,6 +286,7 @@ Status Hdf5Writer::Commit() {
     return Status::Error(path_ + ": closing " + temp_ + " failed");
   }
   file_ = -1;
+  if (!WriteHeader(temp_)) return Status::Error(path_ + ": cannot write the header of " + temp_);
   if (std::rename(temp_.c_str(), path_.c_str()) != 0) {
     return Status::Error(path_ + ": cannot rename " + temp_ + " into place");
   }
@@ -187,6 +297,8 @@ Status Hdf5Writer::Commit() {
 Result<std::unique_ptr<Hdf5Reader>> Hdf5Reader::Open(const std::string& path) {
   Silence();
   if (access(path.c_str(), R_OK) != 0) return Status::Error(path + ": no such readable file");
+  const std::string problem = CheckIntegrity(path);
+  if (!problem.empty()) return Status::Error(path + ": " + problem);
   if (H5Fis_hdf5(path.c_str()) <= 0) return Status::Error(path + ": not an HDF5 file");
   std::unique_ptr<Hdf5Reader> r(new Hdf5Reader());
   r->path_ = path;
@@ -247,11 +359,11 @@ std::vector<std::string> Hdf5Reader::Children(const std::string& group) const {
 }
 
 Result<torch::Tensor> Hdf5Reader::ReadTensor(const std::string& name) const {
-  if (!HasDataset(name)) return Status::Error(path_ + ": dataset '" + name + "' missing");
+  if (!HasDataset(name)) return Status::Error(path_ + ": dataset '" + EscapeForMessage(name, 200) + "' missing");
   Handle dataset(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
   Handle space(H5Dget_space(dataset.get()), H5Sclose);
   const int rank = H5Sget_simple_extent_ndims(space.get());
-  if (rank < 0 || rank > 8) return Status::Error(path_ + ": dataset '" + name + "': bad rank");
+  if (rank < 0 || rank > 8) return Status::Error(path_ + ": dataset '" + EscapeForMessage(name, 200) + "': bad rank");
   std::vector<hsize_t> dims(rank);
   H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
   std::vector<int64_t> shape(dims.begin(), dims.end());
@@ -273,16 +385,20 @@ Result<torch::Tensor> Hdf5Reader::ReadTensor(const std::string& name) const {
   } else if (cls == H5T_INTEGER && size == 1) {
     st = torch::kByte, mem = H5T_NATIVE_UINT8;
   } else {
-    return Status::Error(path_ + ": dataset '" + name + "' has an unsupported type");
+    return Status::Error(path_ + ": dataset '" + EscapeForMessage(name, 200) + "' has an unsupported type");
   }
   int64_t count = 1;
-  for (int64_t d : shape) count *= d;
-  if (count > (int64_t{1} << 31)) {
-    return Status::Error(path_ + ": dataset '" + name + "' is too large");
+  bool too_large = false;
+  for (hsize_t d : dims) {  // checked: a damaged file may claim any extent
+    too_large = too_large || d > (hsize_t{1} << 31) || (d > 0 && count > (int64_t{1} << 31) / static_cast<int64_t>(d));
+    if (!too_large) count *= static_cast<int64_t>(d);
+  }
+  if (too_large || count > (int64_t{1} << 31)) {
+    return Status::Error(path_ + ": dataset '" + EscapeForMessage(name, 200) + "' is too large");
   }
   torch::Tensor t = torch::empty(shape, torch::TensorOptions().dtype(st));
   if (count > 0 && H5Dread(dataset.get(), mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, t.data_ptr()) < 0) {
-    return Status::Error(path_ + ": dataset '" + name + "' unreadable");
+    return Status::Error(path_ + ": dataset '" + EscapeForMessage(name, 200) + "' unreadable");
   }
   return t;
 }
@@ -290,7 +406,7 @@ Result<torch::Tensor> Hdf5Reader::ReadTensor(const std::string& name) const {
 Result<std::string> Hdf5Reader::ReadString(const std::string& object, const std::string& name) const {
   if (!HasObject(object) || H5Aexists_by_name(file_, object.empty() ? "/" : object.c_str(),
                                               name.c_str(), H5P_DEFAULT) <= 0) {
-    return Status::Error(path_ + ": attribute '" + name + "' missing" +
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' missing" +
                          (object.empty() ? "" : " on '" + object + "'"));
   }
   Handle attr(H5Aopen_by_name(file_, object.empty() ? "/" : object.c_str(), name.c_str(),
@@ -298,11 +414,15 @@ Result<std::string> Hdf5Reader::ReadString(const std::string& object, const std:
               H5Aclose);
   Handle type(H5Aget_type(attr.get()), H5Tclose);
   if (H5Tget_class(type.get()) != H5T_STRING || H5Tis_variable_str(type.get()) > 0) {
-    return Status::Error(path_ + ": attribute '" + name + "' is not a fixed-length string");
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' is not a fixed-length string");
   }
-  std::string value(H5Tget_size(type.get()), '\0');
+  const size_t size = H5Tget_size(type.get());
+  if (size > (size_t{256} << 20)) {
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' is too large");
+  }
+  std::string value(size, '\0');
   if (H5Aread(attr.get(), type.get(), value.data()) < 0) {
-    return Status::Error(path_ + ": attribute '" + name + "' unreadable");
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' unreadable");
   }
   while (!value.empty() && value.back() == '\0') value.pop_back();
   return value;
@@ -311,18 +431,18 @@ Result<std::string> Hdf5Reader::ReadString(const std::string& object, const std:
 Result<int64_t> Hdf5Reader::ReadInt(const std::string& object, const std::string& name) const {
   if (!HasObject(object) || H5Aexists_by_name(file_, object.empty() ? "/" : object.c_str(),
                                               name.c_str(), H5P_DEFAULT) <= 0) {
-    return Status::Error(path_ + ": attribute '" + name + "' missing");
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' missing");
   }
   Handle attr(H5Aopen_by_name(file_, object.empty() ? "/" : object.c_str(), name.c_str(),
                               H5P_DEFAULT, H5P_DEFAULT),
               H5Aclose);
   Handle type(H5Aget_type(attr.get()), H5Tclose);
   if (H5Tget_class(type.get()) != H5T_INTEGER) {
-    return Status::Error(path_ + ": attribute '" + name + "' is not an integer");
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' is not an integer");
   }
   int64_t value = 0;
   if (H5Aread(attr.get(), H5T_NATIVE_INT64, &value) < 0) {
-    return Status::Error(path_ + ": attribute '" + name + "' unreadable");
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' unreadable");
   }
   return value;
 }
@@ -330,20 +450,56 @@ Result<int64_t> Hdf5Reader::ReadInt(const std::string& object, const std::string
 Result<double> Hdf5Reader::ReadDouble(const std::string& object, const std::string& name) const {
   if (!HasObject(object) || H5Aexists_by_name(file_, object.empty() ? "/" : object.c_str(),
                                               name.c_str(), H5P_DEFAULT) <= 0) {
-    return Status::Error(path_ + ": attribute '" + name + "' missing");
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' missing");
   }
   Handle attr(H5Aopen_by_name(file_, object.empty() ? "/" : object.c_str(), name.c_str(),
                               H5P_DEFAULT, H5P_DEFAULT),
               H5Aclose);
   Handle type(H5Aget_type(attr.get()), H5Tclose);
   if (H5Tget_class(type.get()) != H5T_FLOAT && H5Tget_class(type.get()) != H5T_INTEGER) {
-    return Status::Error(path_ + ": attribute '" + name + "' is not a number");
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' is not a number");
   }
   double value = 0;
   if (H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &value) < 0) {
-    return Status::Error(path_ + ": attribute '" + name + "' unreadable");
+    return Status::Error(path_ + ": attribute '" + EscapeForMessage(name, 200) + "' unreadable");
   }
   return value;
+}
+
+Status UpgradeLegacyFile(const std::string& from, const std::string& to) {
+  Silence();
+  if (CheckIntegrity(from).empty()) return Status::Error(from + ": already a current anyrig file");
+  if (H5Fis_hdf5(from.c_str()) <= 0) return Status::Error(from + ": not an HDF5 file");
+  Handle source(H5Fopen(from.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!source.ok()) return Status::Error(from + ": cannot open as HDF5 (damaged or truncated?)");
+  auto writer = Hdf5Writer::Create(to);
+  if (!writer.ok()) return writer.status();
+  const hid_t target = (*writer)->file_;
+  struct Copy {
+    hid_t source, target;
+    bool ok = true;
+  } copy{source.get(), target};
+  auto objects = [](hid_t group, const char* name, const H5L_info_t*, void* data) -> herr_t {
+    auto* c = static_cast<Copy*>(data);
+    c->ok = c->ok && H5Ocopy(group, name, c->target, name, H5P_DEFAULT, H5P_DEFAULT) >= 0;
+    return c->ok ? 0 : -1;
+  };
+  H5Literate(source.get(), H5_INDEX_NAME, H5_ITER_NATIVE, nullptr, objects, &copy);
+  auto attributes = [](hid_t object, const char* name, const H5A_info_t*, void* data) -> herr_t {
+    auto* c = static_cast<Copy*>(data);
+    Handle a(H5Aopen(object, name, H5P_DEFAULT), H5Aclose);
+    Handle type(H5Aget_type(a.get()), H5Tclose);
+    Handle space(H5Aget_space(a.get()), H5Sclose);
+    const hssize_t n = H5Sget_simple_extent_npoints(space.get());
+    std::vector<char> buffer(static_cast<size_t>(n < 0 ? 0 : n) * H5Tget_size(type.get()));
+    Handle out(H5Acreate2(c->target, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    c->ok = c->ok && out.ok() && H5Aread(a.get(), type.get(), buffer.data()) >= 0 &&
+            H5Awrite(out.get(), type.get(), buffer.data()) >= 0;
+    return c->ok ? 0 : -1;
+  };
+  H5Aiterate2(source.get(), H5_INDEX_NAME, H5_ITER_NATIVE, nullptr, attributes, &copy);
+  if (!copy.ok) return Status::Error(from + ": copying its objects into " + to + " failed");
+  return (*writer)->Commit();
 }
 
 std::string HexDigest(const void* data, size_t size, uint64_t seed) {

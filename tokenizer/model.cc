@@ -2,6 +2,7 @@
 
 #include <set>
 
+#include "skeleton/escape.h"
 #include "skeleton/features.h"
 #include "tokenizer/hdf5_io.h"
 
@@ -129,7 +130,7 @@ Result<std::unique_ptr<TokenizerModel>> LoadTokenizerModel(const std::string& pa
   auto format = r.ReadString("", "format");
   if (!format.ok() || *format != "anyrig-tokenizer") {
     return Status::Error(path + ": not an anyrig tokenizer model" +
-                         (format.ok() ? " (format '" + *format + "')" : ""));
+                         (format.ok() ? " (format '" + EscapeForMessage(*format) + "')" : ""));
   }
   auto version = r.ReadInt("", "format_version");
   if (!version.ok()) return version.status();
@@ -163,7 +164,7 @@ Result<std::unique_ptr<TokenizerModel>> LoadTokenizerModel(const std::string& pa
     t.copy_(value->to(t.scalar_type()));
     present.erase(h5);
   }
-  if (!present.empty()) return Status::Error(path + ": unexpected tensor '" + *present.begin() + "'");
+  if (!present.empty()) return Status::Error(path + ": unexpected tensor '" + EscapeForMessage(*present.begin(), 200) + "'");
   if (state) {
     auto kind = r.ReadString("", "kind");
     if (!kind.ok() || *kind != "checkpoint") {

@@ -1,7 +1,9 @@
 #include "train/tokens_file.h"
 
+#include <cmath>
 #include <sstream>
 
+#include "skeleton/escape.h"
 #include "tokenizer/hdf5_io.h"
 
 namespace anyrig::train {
@@ -51,7 +53,8 @@ Result<TokensFile> ReadTokensFile(const std::string& path) {
   auto format = r.ReadString("", "format");
   if (!format.ok() || *format != "anyrig-tokens") {
     return Status::Error(path + ": not an anyrig tokens file" +
-                         (format.ok() ? " (format '" + *format + "')" : " (no 'format' attribute)"));
+                         (format.ok() ? " (format '" + EscapeForMessage(*format) + "')"
+                                      : " (no 'format' attribute)"));
   }
   auto version = r.ReadInt("", "format_version");
   if (!version.ok()) return version.status();
@@ -68,6 +71,14 @@ Result<TokensFile> ReadTokensFile(const std::string& path) {
   for (const Status* st : {&hash.status(), &layers.status(), &codes.status(), &ds.status(), &fps.status()}) {
     if (!st->ok()) return *st;
   }
+  // Bounds far beyond any model, so a hostile file cannot make the readers allocate much.
+  if (*layers < 1 || *layers > 64 || *codes < 1 || *codes > (1 << 20) || *ds < 1 || *ds > 64 ||
+      !(std::isfinite(*fps) && *fps > 0 && *fps <= 10000)) {
+    std::ostringstream msg;
+    msg << path << ": implausible token format: layers " << *layers << ", codebook_size " << *codes
+        << ", downsample " << *ds << ", model_fps " << *fps;
+    return Status::Error(msg.str());
+  }
   file.model_hash = *hash;
   file.layers = static_cast<int>(*layers);
   file.codebook_size = static_cast<int>(*codes);
@@ -77,14 +88,26 @@ Result<TokensFile> ReadTokensFile(const std::string& path) {
     const std::string g = "clips/" + name;
     TokenClip c;
     c.name = name;
+    const std::string clip = "clip '" + EscapeForMessage(name) + "'";
     auto tokens = r.ReadTensor(g + "/tokens");
     if (!tokens.ok()) return tokens.status();
     if (tokens->scalar_type() != torch::kInt || tokens->dim() != 2 ||
         tokens->size(1) != file.layers) {
       std::ostringstream msg;
-      msg << path << ": clip '" << name << "': tokens must be int32 [T', " << file.layers
+      msg << path << ": " << clip << ": tokens must be int32 [T', " << file.layers
           << "], found " << tokens->sizes();
       return Status::Error(msg.str());
+    }
+    if (tokens->numel() > 0) {
+      const torch::Tensor bad = (*tokens < 0).logical_or(*tokens >= file.codebook_size).nonzero();
+      if (bad.size(0) > 0) {
+        const int64_t row = bad[0][0].item<int64_t>(), layer = bad[0][1].item<int64_t>();
+        std::ostringstream msg;
+        msg << path << ": " << clip << ": token " << (*tokens)[row][layer].item<int>() << " at row "
+            << row << ", layer " << layer << " is outside the codebook of " << file.codebook_size
+            << " codes";
+        return Status::Error(msg.str());
+      }
     }
     c.tokens = *tokens;
     auto source = r.ReadString(g, "source");
@@ -93,7 +116,13 @@ Result<TokensFile> ReadTokensFile(const std::string& path) {
     auto mframes = r.ReadInt(g, "model_frames");
     auto rig = r.ReadString(g, "rig_hash");
     for (const Status* st : {&source.status(), &cfps.status(), &frames.status(), &mframes.status(), &rig.status()}) {
-      if (!st->ok()) return Status::Error(st->message() + " (clip '" + name + "')");
+      if (!st->ok()) return Status::Error(st->message() + " (" + clip + ")");
+    }
+    if (!(std::isfinite(*cfps) && *cfps > 0) || *frames < 0 || *mframes < 0) {
+      std::ostringstream msg;
+      msg << path << ": " << clip << ": fps " << *cfps << ", frames " << *frames
+          << ", model_frames " << *mframes << " (fps must be positive, frames not negative)";
+      return Status::Error(msg.str());
     }
     c.source = *source;
     c.fps = *cfps;

@@ -241,14 +241,10 @@ TEST(Hdf5IoTest, OpenErrorsNameTheFile) {
   auto text = Hdf5Reader::Open(dir.File("text.h5"));
   ASSERT_FALSE(text.ok());
   EXPECT_TRUE(Contains(text.status().message(), dir.File("text.h5") + ": not an HDF5 file"));
-  // Unsupported dataset types read as errors, not as garbage.
-  const std::string path = dir.File("short.h5");
-  {
-    auto w = Hdf5Writer::Create(path);
-    ASSERT_TRUE(w.ok());
-    ASSERT_TRUE((*w)->Commit().ok());
-  }
-  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  // Unsupported dataset types read as errors, not as garbage (a file of another program,
+  // upgraded to carry the integrity header).
+  const std::string foreign = dir.File("foreign.h5"), path = dir.File("short.h5");
+  const hid_t file = H5Fcreate(foreign.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   ASSERT_GE(file, 0);
   const hsize_t dims[1] = {3};
   const hid_t space = H5Screate_simple(1, dims, nullptr);
@@ -259,12 +255,114 @@ TEST(Hdf5IoTest, OpenErrorsNameTheFile) {
   H5Dclose(set);
   H5Sclose(space);
   H5Fclose(file);
+  ASSERT_TRUE(UpgradeLegacyFile(foreign, path).ok());
   auto r = Open(path);
   ASSERT_TRUE(r);
   auto t = r->ReadTensor("int16");
   ASSERT_FALSE(t.ok());
   EXPECT_TRUE(Contains(t.status().message(), path + ": dataset 'int16' has an unsupported type"))
       << t.status().message();
+}
+
+// Writes a small file with a tensor and attributes; returns its bytes.
+std::string WriteSmall(const std::string& path) {
+  auto w = Hdf5Writer::Create(path);
+  EXPECT_TRUE(w.ok());
+  EXPECT_TRUE((*w)->WriteTensor("net/w", torch::arange(1000, torch::kFloat)).ok());
+  EXPECT_TRUE((*w)->WriteString("", "format", "anyrig-test").ok());
+  EXPECT_TRUE((*w)->WriteInt("net", "n", 7).ok());
+  EXPECT_TRUE((*w)->Commit().ok());
+  return testing_support::ReadText(path);
+}
+
+std::string OpenError(const std::string& path) {
+  auto r = Hdf5Reader::Open(path);
+  EXPECT_FALSE(r.ok()) << path;
+  return r.ok() ? std::string() : r.status().message();
+}
+
+TEST(Hdf5IntegrityTest, EveryFileCarriesItsLengthAndDigestAndOtherToolsStillReadIt) {
+  ScopedTempDir dir;
+  const std::string path = dir.File("m.h5");
+  const std::string bytes = WriteSmall(path);
+  EXPECT_EQ(bytes.substr(0, 12), "anyrig-h5 1\n");
+  EXPECT_TRUE(Contains(bytes.substr(0, 512), "bytes " + std::to_string(bytes.size()) + "\n"));
+  EXPECT_EQ(bytes.substr(512, 8), "\x89HDF\r\n\x1a\n");  // HDF5's superblock after the user block
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);  // as h5py would
+  ASSERT_GE(file, 0);
+  EXPECT_GT(H5Lexists(file, "net", H5P_DEFAULT), 0);
+  H5Fclose(file);
+  auto r = Open(path);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->ReadInt("net", "n").value(), 7);
+}
+
+TEST(Hdf5IntegrityTest, TruncatedFlippedOrExtendedFilesNeverReachLibhdf5) {
+  ScopedTempDir dir;
+  const std::string bytes = WriteSmall(dir.File("good.h5"));
+  const std::string n = std::to_string(bytes.size());
+  testing_support::WriteText(dir.File("cut.h5"), bytes.substr(0, bytes.size() - 100));
+  EXPECT_TRUE(Contains(OpenError(dir.File("cut.h5")),
+                       dir.File("cut.h5") + ": truncated: " + std::to_string(bytes.size() - 100) +
+                           " of the " + n + " bytes written"));
+  testing_support::WriteText(dir.File("long.h5"), bytes + "x");
+  EXPECT_TRUE(Contains(OpenError(dir.File("long.h5")), "damaged: " + std::to_string(bytes.size() + 1) +
+                                                           " bytes where " + n + " were written"));
+  // one bit anywhere after the header: in HDF5's own metadata and in the tensor's data
+  for (size_t at : {size_t{513}, size_t{600}, bytes.size() / 2, bytes.size() - 1}) {
+    std::string flipped = bytes;
+    flipped[at] ^= 0x10;
+    testing_support::WriteText(dir.File("flip.h5"), flipped);
+    EXPECT_TRUE(Contains(OpenError(dir.File("flip.h5")),
+                         "damaged: its contents do not match the digest written with them")) << at;
+  }
+  std::string header = bytes;
+  header.replace(12, 5, "bytez");
+  testing_support::WriteText(dir.File("header.h5"), header);
+  EXPECT_TRUE(Contains(OpenError(dir.File("header.h5")), "integrity header is unreadable"));
+  testing_support::WriteText(dir.File("head_only.h5"), bytes.substr(0, 100));
+  EXPECT_TRUE(Contains(OpenError(dir.File("head_only.h5")), "integrity header is unreadable"));
+}
+
+TEST(Hdf5IntegrityTest, FilesOfOlderVersionsAreNamedAndUpgradeToTheSameContents) {
+  ScopedTempDir dir;
+  const std::string old_file = dir.File("old.h5"), upgraded = dir.File("new.h5");
+  const hid_t file = H5Fcreate(old_file.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  const hid_t group = H5Gcreate2(file, "clips", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const hsize_t dims[2] = {2, 3};
+  const hid_t space = H5Screate_simple(2, dims, nullptr);
+  const hid_t set = H5Dcreate2(group, "tokens", H5T_NATIVE_INT32, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const int values[6] = {1, 2, 3, 4, 5, 6};
+  H5Dwrite(set, H5T_NATIVE_INT32, H5S_ALL, H5S_ALL, H5P_DEFAULT, values);
+  const hid_t scalar = H5Screate(H5S_SCALAR);
+  const hid_t attr = H5Acreate2(file, "layers", H5T_NATIVE_INT64, scalar, H5P_DEFAULT, H5P_DEFAULT);
+  const int64_t layers = 3;
+  H5Awrite(attr, H5T_NATIVE_INT64, &layers);
+  for (hid_t h : {attr}) H5Aclose(h);
+  H5Sclose(scalar);
+  H5Dclose(set);
+  H5Sclose(space);
+  H5Gclose(group);
+  H5Fclose(file);
+  EXPECT_TRUE(Contains(OpenError(old_file), "without anyrig's integrity header"));
+  EXPECT_TRUE(Contains(OpenError(old_file), "anyrig model upgrade"));
+  ASSERT_TRUE(UpgradeLegacyFile(old_file, upgraded).ok());
+  auto r = Open(upgraded);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->ReadInt("", "layers").value(), 3);
+  EXPECT_TRUE(torch::equal(r->ReadTensor("clips/tokens").value(),
+                           torch::arange(1, 7, torch::kInt).view({2, 3})));
+  const Status again = UpgradeLegacyFile(upgraded, dir.File("again.h5"));
+  ASSERT_FALSE(again.ok());
+  EXPECT_TRUE(Contains(again.message(), "already a current anyrig file")) << again.message();
+}
+
+TEST(Hdf5IntegrityTest, FuzzFindingsAreClearErrors) {
+  // tests/fuzz/regressions/tokens: a damaged tokens file on which libhdf5 1.10.8 read freed
+  // memory (H5O__attr_exists under H5Aexists_by_name), found by tokens_fuzz
+  const std::string path = std::string(ANYRIG_SOURCE_DIR) + "/tests/fuzz/regressions/tokens/hdf5_use_after_free.h5";
+  EXPECT_TRUE(Contains(OpenError(path), "integrity header")) << OpenError(path);
 }
 
 TEST(Hdf5IoTest, HexDigestIsStableAndSensitive) {

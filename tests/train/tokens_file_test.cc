@@ -4,7 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <functional>
+#include <utility>
+#include <vector>
 
 #include "tests/tokenizer/tokenizer_test_util.h"
 #include "tokenizer/hdf5_io.h"
@@ -195,6 +198,36 @@ TEST_F(TokensFileLayoutTest, WrongWidthOrType) {
   EXPECT_TRUE(Contains(m, "walk.bvh")) << m;
   m = ReadError([](Layout* l) { l->tokens = torch::Tensor(); });
   EXPECT_TRUE(Contains(m, "clips/walk.bvh/tokens")) << m;
+}
+
+TEST_F(TokensFileLayoutTest, IdsOutsideTheCodebookAndImplausibleNumbers) {
+  std::string m = ReadError([](Layout* l) { l->tokens[2][4] = 512; });
+  EXPECT_TRUE(Contains(m, "clip 'walk.bvh': token 512 at row 2, layer 4 is outside the codebook of 512"))
+      << m;
+  m = ReadError([](Layout* l) { l->tokens[0][0] = -3; });
+  EXPECT_TRUE(Contains(m, "token -3 at row 0, layer 0")) << m;
+  for (auto [key, value] : std::vector<std::pair<const char*, int64_t>>{
+           {"layers", 0}, {"layers", int64_t{1} << 40}, {"codebook_size", -1}, {"downsample", 0}}) {
+    m = ReadError([&](Layout* l) { l->ints[key] = value; });
+    EXPECT_TRUE(Contains(m, "implausible token format")) << key << ": " << m;
+  }
+  m = ReadError([](Layout* l) { l->doubles["model_fps"] = std::nan(""); });
+  EXPECT_TRUE(Contains(m, "implausible token format")) << m;
+  m = ReadError([](Layout* l) { l->clip_doubles["fps"] = 0; });
+  EXPECT_TRUE(Contains(m, "clip 'walk.bvh': fps 0")) << m;
+  m = ReadError([](Layout* l) { l->clip_ints["frames"] = -1; });
+  EXPECT_TRUE(Contains(m, "frames -1")) << m;
+  // a file's bytes are quoted escaped: no terminal control sequence reaches the user
+  m = ReadError([](Layout* l) { l->strings["format"] = "\x1b[2J\xff"; });
+  EXPECT_TRUE(Contains(m, "(format '\\x1b[2J\\xff')")) << m;
+}
+
+TEST(TokensFileRegressionTest, FuzzFindingsAreClearErrors) {
+  // tests/fuzz/regressions/tokens: inputs that once broke the reader (scripts/fuzz.sh)
+  const std::string dir = std::string(ANYRIG_SOURCE_DIR) + "/tests/fuzz/regressions/tokens";
+  auto r = ReadTokensFile(dir + "/id_outside_codebook.h5");
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "is outside the codebook")) << r.status().message();
 }
 
 TEST_F(TokensFileLayoutTest, MissingAttributes) {
