@@ -2,20 +2,21 @@
 # Writes results/tokenizer.md: `anyrig eval tokenizer` on the test, zeroshot and cross splits
 # (JR, RT, JP, FS, GP beside the rest-pose baseline) and the retargeting error on rig
 # variants, for the model given (default: the shipped models/tokenizer.h5).
-#   bash scripts/eval-tokenizer.sh [MODEL] [MAX_CLIPS]
+#   bash scripts/eval-tokenizer.sh [MODEL] [MAX_CLIPS]      (THREADS=T: LibTorch threads, default 2)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MODEL="${1:-models/tokenizer.h5}"
 MAX="${2:-1000}"
 A=build/app/anyrig
+T=(--threads "${THREADS:-2}")
 [ -x "$A" ] || bash scripts/build.sh
 OUT=results/tokenizer.md
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
-"$A" eval tokenizer --model "$MODEL" --split test --max-clips "$MAX" -o "$TMP/test.md" > /dev/null
-"$A" eval tokenizer --model "$MODEL" --split zeroshot --max-clips "$MAX" -o "$TMP/zeroshot.md" > /dev/null
-"$A" eval tokenizer --model "$MODEL" --split cross --max-clips "$MAX" -o "$TMP/cross.md" > /dev/null
-"$A" eval tokenizer --model "$MODEL" --split test --source bandai-ds2 --max-clips 20 --retarget \
+"$A" eval tokenizer "${T[@]}" --model "$MODEL" --split test --max-clips "$MAX" -o "$TMP/test.md" > /dev/null
+"$A" eval tokenizer "${T[@]}" --model "$MODEL" --split zeroshot --max-clips "$MAX" -o "$TMP/zeroshot.md" > /dev/null
+"$A" eval tokenizer "${T[@]}" --model "$MODEL" --split cross --max-clips "$MAX" -o "$TMP/cross.md" > /dev/null
+"$A" eval tokenizer "${T[@]}" --model "$MODEL" --split test --source bandai-ds2 --max-clips 20 --retarget \
   -o "$TMP/retarget.md" > /dev/null
 {
   echo "# Tokenizer metrics"

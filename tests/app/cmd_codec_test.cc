@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <string>
 
 #include "skeleton/bvh.h"
@@ -180,6 +181,27 @@ TEST_F(CmdCodecTest, BadClipsAndRigsFailWithoutWritingAnything) {
   // Only the inputs made here exist.
   EXPECT_EQ(dir_.Entries(),
             (std::vector<std::string>{"0_fox_walk.bvh", "1_fox_walk.bvh", "text.h5"}));
+}
+
+TEST_F(CmdCodecTest, DamagedModelsAreNamedAndUpgradeRefusesCurrentFiles) {
+  const std::string model = Slurp(testing_support::TinyModel(0));
+  const std::string cut = dir_.File("cut.h5"), flipped = dir_.File("flipped.h5");
+  std::ofstream(cut, std::ios::binary) << model.substr(0, model.size() / 2);
+  std::string bits = model;
+  bits[bits.size() / 3] ^= 1;
+  std::ofstream(flipped, std::ios::binary) << bits;
+  const std::string walk = ExampleRigPath("snake_walk.bvh"), out = dir_.File("out.bvh");
+  RunResult r = dir_.Run({"reconstruct", walk, "-o", out, "--model", cut, "--threads", "1"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(Contains(r.err, cut + ": truncated: " + std::to_string(model.size() / 2) + " of the " +
+                                  std::to_string(model.size()) + " bytes written")) << r.err;
+  r = dir_.Run({"reconstruct", walk, "-o", out, "--model", flipped, "--threads", "1"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(Contains(r.err, flipped + ": damaged")) << r.err;
+  r = dir_.Run({"model", "upgrade", testing_support::TinyModel(0), "-o", dir_.File("up.h5")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(Contains(r.err, "already a current anyrig file")) << r.err;
+  EXPECT_EQ(dir_.Entries(), (std::vector<std::string>{"cut.h5", "flipped.h5"}));
 }
 
 TEST_F(CmdCodecTest, TokensOfAnotherModelAreRefused) {
