@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <sstream>
 
 #include "skeleton/bvh.h"
 #include "skeleton/resample.h"
@@ -31,6 +32,21 @@ MotionCodec::MotionCodec(std::unique_ptr<tokenizer::TokenizerModel> model,
                          text::SentenceEncoder* encoder, std::vector<RigProfile> profiles)
     : model_(std::move(model)), encoder_(encoder), profiles_(std::move(profiles)) {
   model_hash_ = model_->Hash();
+}
+
+double ClipBytes(int64_t frames, int joints, double source_fps, double model_fps) {
+  // Measured on a 100k-frame, 22-joint clip at 30 fps (1.37 GB peak): the source motion and its
+  // copy (~120 bytes per frame and joint), and per frame at the model fps the resampled and
+  // canonical motion, the 26-D features in double and their float tensors (~700 bytes).
+  const double model_frames = source_fps > 0 ? frames * model_fps / source_fps : frames;
+  return static_cast<double>(joints) * (120.0 * frames + 700.0 * model_frames) + 150e6;
+}
+
+double MaxClipBytes() {
+  const char* gb = std::getenv("ANYRIG_MAX_CLIP_GB");
+  char* end = nullptr;
+  const double value = gb ? std::strtod(gb, &end) : 0;
+  return (gb && end != gb && value > 0) ? value * 1e9 : 4e9;
 }
 
 Result<PreparedRig> MotionCodec::PrepareRig(const std::string& bvh_path) const {
@@ -74,6 +90,19 @@ Result<PreparedClip> MotionCodec::PrepareClip(const Skeleton& skeleton, const Mo
                          " frame(s) of motion; the tokenizer needs at least 2");
   }
   const tokenizer::DataConfig& data = model_->config().data;
+  const double limit = MaxClipBytes();
+  const double need = ClipBytes(motion.num_frames, skeleton.num_joints(), motion.fps, data.fps);
+  if (need > limit) {
+    int64_t fits = motion.num_frames;
+    while (fits > 2 && ClipBytes(fits, skeleton.num_joints(), motion.fps, data.fps) > limit) fits = fits * 9 / 10;
+    std::ostringstream msg;
+    msg.precision(3);
+    msg << name << ": " << motion.num_frames << " frames x " << skeleton.num_joints()
+        << " joints would take about " << need / 1e9 << " GB to prepare in one piece, more than "
+        << "the limit of " << limit / 1e9 << " GB ($ANYRIG_MAX_CLIP_GB): split it into clips of "
+        << "at most " << fits << " frames";
+    return Status::Error(msg.str());
+  }
   auto resampled = ResampleMotion(motion, data.fps);
   if (!resampled.ok()) return resampled.status().WithPrefix(name);
   FeatureOptions options;

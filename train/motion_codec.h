@@ -31,6 +31,13 @@ namespace anyrig::train {
 // $ANYRIG_TOKENIZER if set, else <source>/models/tokenizer.h5.
 std::string DefaultTokenizerPath();
 
+// Memory bound: preparing a clip holds it whole (source, resampled, features), about
+// ClipBytes of memory; PrepareClip refuses a clip above MaxClipBytes ($ANYRIG_MAX_CLIP_GB,
+// default 4 GB: about 300k frames of a 22-joint rig at 30 fps) with an error that says how
+// many frames fit, instead of running out of memory.
+double ClipBytes(int64_t frames, int joints, double source_fps, double model_fps);
+double MaxClipBytes();
+
 // A rig ready to receive motion (the target of decoding).
 struct PreparedRig {
   std::string name;        // file path (messages)

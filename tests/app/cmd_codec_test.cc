@@ -92,7 +92,9 @@ TEST_F(CmdCodecTest, TokenizeThenDetokenizeOntoAnotherRig) {
   const RunResult t = Run({"tokenize", ExampleRigPath("human_accad_walk.bvh"), "-o", tokens});
   ASSERT_EQ(t.exit_code, 0) << t.err;
   EXPECT_TRUE(Contains(t.err, "wrote " + tokens + ": 31 x 6 tokens")) << t.err;  // 122 frames
-  EXPECT_EQ(Slurp(tokens).substr(0, 4), "\x89HDF");
+  // HDF5 after anyrig's 512-byte integrity header (the user block)
+  EXPECT_EQ(Slurp(tokens).substr(0, 10), "anyrig-h5 ");
+  EXPECT_EQ(Slurp(tokens).substr(512, 4), "\x89HDF");
 
   const BvhFile source = Read(ExampleRigPath("human_accad_walk.bvh"));
   const BvhFile fox = Read(ExampleRigPath("fox_walk.bvh"));

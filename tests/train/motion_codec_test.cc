@@ -152,6 +152,26 @@ TEST_F(MotionCodecTest, TokensOfLongAndShortClips) {
   EXPECT_EQ(tokens->sizes(), (std::vector<int64_t>{1, 6}));
 }
 
+TEST_F(MotionCodecTest, AClipAboveTheMemoryBoundIsAClearErrorThatSaysWhatFits) {
+  // the bound itself: a million frames of a 22-joint rig at 30 fps (peak measured 11.6 GB)
+  EXPECT_GT(ClipBytes(1000000, 22, 30, 20), 9e9);
+  EXPECT_LT(ClipBytes(100000, 22, 30, 20), 1.5e9);  // measured peak of 100k frames: 1.37 GB
+  EXPECT_DOUBLE_EQ(MaxClipBytes(), 4e9);
+  auto bvh = ReadBvhFile(ExampleRig("human_accad_walk.bvh"));
+  ASSERT_TRUE(bvh.ok());
+  setenv("ANYRIG_MAX_CLIP_GB", "0.2", 1);
+  EXPECT_DOUBLE_EQ(MaxClipBytes(), 0.2e9);
+  Motion long_motion = bvh->motion;  // 183 frames, claimed as 200k (the check comes first)
+  long_motion.num_frames = 200000;
+  auto refused = codec_->PrepareClip(bvh->skeleton, long_motion, "long.bvh");
+  unsetenv("ANYRIG_MAX_CLIP_GB");
+  ASSERT_FALSE(refused.ok());
+  const std::string m = refused.status().message();
+  EXPECT_NE(m.find("long.bvh: 200000 frames x 22 joints would take about"), std::string::npos) << m;
+  EXPECT_NE(m.find("split it into clips of at most"), std::string::npos) << m;
+  EXPECT_TRUE(codec_->PrepareClip(bvh->skeleton, bvh->motion, "walk.bvh").ok());
+}
+
 TEST_F(MotionCodecTest, EachTokenComesFromTheWindowThatOwnsIt) {
   const PreparedClip clip = Clip("human_accad_walk.bvh");  // 122 frames, padded to 124
   const torch::Tensor tokens = codec_->Tokenize(clip).value();
