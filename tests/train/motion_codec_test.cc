@@ -359,7 +359,7 @@ TEST_F(MotionCodecTest, BadTokensAreErrors) {
   EXPECT_FALSE(codec_->DecodeTokens(torch::zeros({30}, torch::kInt), rig).ok());
   EXPECT_FALSE(codec_->DecodeTokens(torch::zeros({0, 6}, torch::kInt), rig).ok());
   EXPECT_FALSE(codec_->Detokenize(high, rig, 30).ok());
-  // Out-of-range ids that come from a tokens file: read fine, refused when decoded.
+  // Out-of-range ids that come from a tokens file: refused when the file is read.
   ScopedTempDir dir;
   TokensFile file;
   file.model_hash = codec_->model_hash();
@@ -378,10 +378,10 @@ TEST_F(MotionCodecTest, BadTokensAreErrors) {
   file.clips.push_back(c);
   ASSERT_TRUE(WriteTokensFile(dir.File("bad.h5"), file).ok());
   auto read = ReadTokensFile(dir.File("bad.h5"));
-  ASSERT_TRUE(read.ok()) << read.status().message();
-  auto d = codec_->Detokenize(read->clips[0].tokens, rig, 30, 20);
-  ASSERT_FALSE(d.ok());
-  EXPECT_TRUE(Contains(d.status().message(), "out of range")) << d.status().message();
+  ASSERT_FALSE(read.ok());
+  EXPECT_TRUE(Contains(read.status().message(),
+                       "clip 'bad': token 40 at row 0, layer 0 is outside the codebook of 32 codes"))
+      << read.status().message();
 }
 
 TEST_F(MotionCodecTest, LoadErrorsAndVaeModels) {

@@ -19,7 +19,7 @@
 namespace anyrig {
 namespace {
 
-constexpr double kBandaiWalkJointPositionBound = 3.3;  // % of rig height (measured 2.59)
+constexpr double kBandaiWalkJointPositionBound = 2.6;  // % of rig height (measured 2.05)
 
 TEST(ShippedModelTest, LoadsAndReconstructsAnExampleClipWithinItsBound) {
   ANYRIG_REQUIRE_TEXT_ENCODER();
