@@ -162,6 +162,22 @@ class FineTuneTest : public ::testing::Test {
     return o;
   }
 
+  // A 2-step generator on the base tokenizer's tokens of the captioned example walks.
+  TrainGeneratorOptions PretrainGenerator() {
+    std::ofstream(pretrain_ + "/fox_walk.txt") << "a fox walks\n";
+    std::ofstream(pretrain_ + "/human_bandai_walk.txt") << "a person walks\n";
+    TrainGeneratorOptions g;
+    g.config = SourceFile("configs/generator/tiny.yaml");
+    g.tokenizer = base_;
+    g.out_dir = dir_.File("generator");
+    g.steps = 2;
+    g.threads = 1;
+    g.quiet = true;
+    g.validation_split = "";
+    g.corpus.folder = pretrain_;
+    return g;
+  }
+
   std::string Train(const TrainTokenizerOptions& o) {
     std::ostringstream log;
     const Status s = TrainTokenizer(o, log);
@@ -243,17 +259,7 @@ TEST_F(FineTuneTest, TheGeneratorTunesOnCaptionedClipsWithItsPartsFrozen) {
   std::ofstream(data_ + "/captions.jsonl")
       << R"({"file": "Fox__Idle.bvh", "captions": ["a fox stands idle"]})" "\n";
   // the pre-trained generator: a few steps on the example rigs' walks
-  std::ofstream(pretrain_ + "/fox_walk.txt") << "a fox walks\n";
-  std::ofstream(pretrain_ + "/human_bandai_walk.txt") << "a person walks\n";
-  TrainGeneratorOptions g;
-  g.config = SourceFile("configs/generator/tiny.yaml");
-  g.tokenizer = base_;
-  g.out_dir = dir_.File("generator");
-  g.steps = 2;
-  g.threads = 1;
-  g.quiet = true;
-  g.validation_split = "";
-  g.corpus.folder = pretrain_;
+  const TrainGeneratorOptions g = PretrainGenerator();
   std::ostringstream log0;
   Status s = TrainGenerator(g, log0);
   ASSERT_TRUE(s.ok()) << s.message() << log0.str();
@@ -298,17 +304,7 @@ TEST_F(FineTuneTest, TheGeneratorTunesOnCaptionedClipsWithItsPartsFrozen) {
 }
 
 TEST_F(FineTuneTest, TheGeneratorContinuesOnTheTokensOfAFurtherTrainedTokenizerOnlyWhenAsked) {
-  std::ofstream(pretrain_ + "/fox_walk.txt") << "a fox walks\n";
-  std::ofstream(pretrain_ + "/human_bandai_walk.txt") << "a person walks\n";
-  TrainGeneratorOptions g;
-  g.config = SourceFile("configs/generator/tiny.yaml");
-  g.tokenizer = base_;
-  g.out_dir = dir_.File("generator");
-  g.steps = 2;
-  g.threads = 1;
-  g.quiet = true;
-  g.validation_split = "";
-  g.corpus.folder = pretrain_;
+  const TrainGeneratorOptions g = PretrainGenerator();
   std::ostringstream log;
   ASSERT_TRUE(TrainGenerator(g, log).ok()) << log.str();
   // the tokenizer trained two steps further: another model hash
