@@ -23,8 +23,8 @@ constexpr hsize_t kHeaderBytes = 512;
 constexpr char kHeaderMagic[] = "anyrig-h5 1\n";
 constexpr char kHdf5Signature[] = "\x89HDF\r\n\x1a\n";
 
-// A 64-bit digest of a byte stream, 8 bytes at a time (a few GB/s: a 250 MB feature cache
-// costs well under a second).
+// A 64-bit digest of a byte stream, mixed 8 bytes at a time (every open reads the whole file
+// once for it; its speed on the 240 MB feature cache is not measured yet).
 class StreamDigest {
  public:
   void Update(const unsigned char* p, size_t n) {
