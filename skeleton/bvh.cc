@@ -303,6 +303,10 @@ Status BvhParser::ParseHierarchy() {
       if (joint_name.empty() || joint_name == "{") {
         return Error(line, "expected a joint name after " + std::string(token));
       }
+      // a brace in a name would end the joint when the file is written and read again
+      if (joint_name.find_first_of("{}") != std::string_view::npos) {
+        return Error(line, "joint name " + Quote(joint_name) + " holds a brace");
+      }
       if (sk.num_joints() >= options_.max_joints) {
         return Error(line,
                      "more than max_joints " + std::to_string(options_.max_joints) + " joints");

@@ -358,6 +358,18 @@ TEST(BvhErrorTest, BinaryFile) {
   EXPECT_CONTAINS(ReadError(binary), "bad.bvh:1: binary data");
 }
 
+// tests/fuzz/regressions/bvh (scripts/fuzz.sh): "JOINT Rooo\t{\t{" read as a joint named
+// "Rooo\t{" that the writer wrote back as a name and a brace, so the file did not read again.
+TEST(BvhErrorTest, AJointNameWithABraceIsAnError) {
+  const std::string path =
+      std::string(ANYRIG_SOURCE_DIR) + "/tests/fuzz/regressions/bvh/joint_name_with_brace.bvh";
+  Result<BvhFile> r = ReadBvhFile(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_CONTAINS(r.status().message(), path + ":6: joint name 'Rooo\\x09{' holds a brace");
+  EXPECT_CONTAINS(ReadError(Replace(kChain, "JOINT Spine", "JOINT Sp}ine")),
+                  "joint name 'Sp}ine' holds a brace");
+}
+
 // Bytes of the file that an error quotes reach the terminal escaped, never raw.
 TEST(BvhErrorTest, QuotedBytesAreEscaped) {
   const std::string message = ReadError("HIERARCHY\nROOT \x1b[31mred\xff\n");
