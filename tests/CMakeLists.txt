@@ -21,6 +21,9 @@ foreach(lib skeleton text render tokenizer generator train app)
       target_compile_definitions(${lib}_tests PRIVATE ANYRIG_BINARY="$<TARGET_FILE:anyrig>")
       add_dependencies(${lib}_tests anyrig)
     endif()
+    if(lib STREQUAL "text")
+      target_link_libraries(${lib}_tests PRIVATE hdf5::hdf5)  # tests read the files as h5py would
+    endif()
     gtest_discover_tests(${lib}_tests DISCOVERY_TIMEOUT 60
       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
   endif()

@@ -8,11 +8,18 @@
 #include <set>
 #include <sstream>
 
+#include "skeleton/integrity_header.h"
+
 namespace anyrig::text {
 namespace {
 
-// Moves a completely written temporary file over `path` (removing it on failure).
+// Seals the closed, completely written temporary file (skeleton/integrity_header.h) and moves
+// it over `path` (removing it on failure).
 Status RenameIntoPlace(const std::string& temp, const std::string& path) {
+  if (!SealIntegrityHeader(temp)) {
+    std::remove(temp.c_str());
+    return Status::Error(path + ": cannot write the integrity header of " + temp);
+  }
   if (std::rename(temp.c_str(), path.c_str()) != 0) {
     std::remove(temp.c_str());
     return Status::Error(path + ": cannot rename " + temp + " into place");
@@ -47,6 +54,13 @@ class Handle {
   hid_t id_;
   herr_t (*close_)(hid_t);
 };
+
+// File-creation properties with the user block the integrity header lives in.
+hid_t UserBlockProperties() {
+  const hid_t fcpl = H5Pcreate(H5P_FILE_CREATE);
+  H5Pset_userblock(fcpl, kIntegrityHeaderBytes);
+  return fcpl;
+}
 
 // HDF5 prints its error stack to stderr by default; we report our own messages instead.
 void SilenceHdf5() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
@@ -101,7 +115,8 @@ Status WriteWeightFile(const std::string& path, const WeightFile& file) {
   SilenceHdf5();
   const std::string temp = path + ".tmp" + std::to_string(getpid());
   {
-    Handle h5(H5Fcreate(temp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    Handle fcpl(UserBlockProperties(), H5Pclose);
+    Handle h5(H5Fcreate(temp.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT), H5Fclose);
     if (!h5.ok()) return Status::Error(path + ": cannot create " + temp);
     Handle lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
     H5Pset_create_intermediate_group(lcpl.get(), 1);
@@ -145,6 +160,14 @@ Result<WeightFile> ReadWeightFile(const std::string& path, int format_version,
                                   const std::map<std::string, std::vector<int64_t>>& expected) {
   SilenceHdf5();
   if (access(path.c_str(), R_OK) != 0) return Status::Error(path + ": no such readable file");
+  const IntegrityCheck integrity = CheckIntegrityHeader(path);
+  if (!integrity.ok()) {
+    return Status::Error(path + ": " + integrity.problem +
+                         (integrity.kind == IntegrityCheck::Kind::kPlainHdf5
+                              ? " (made by an earlier anyrig: scripts/prepare-text-encoder.sh "
+                                "converts it again)"
+                              : ""));
+  }
   Handle h5(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!h5.ok()) return Status::Error(path + ": not an HDF5 file");
   WeightFile file;
@@ -215,7 +238,8 @@ Status WriteEmbeddingFile(const std::string& path, const std::vector<std::string
   }
   const std::string temp = path + ".tmp" + std::to_string(getpid());
   {
-    Handle h5(H5Fcreate(temp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    Handle fcpl(UserBlockProperties(), H5Pclose);
+    Handle h5(H5Fcreate(temp.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT), H5Fclose);
     if (!h5.ok()) return Status::Error(path + ": cannot create " + temp);
     const std::vector<hsize_t> dims = {sentences.size(), static_cast<hsize_t>(dim)};
     bool ok = WriteDataset(h5.get(), H5P_DEFAULT, "embeddings", H5T_NATIVE_FLOAT, dims,

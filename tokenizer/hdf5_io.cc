@@ -12,113 +12,22 @@
 #include <vector>
 
 #include "skeleton/escape.h"
+#include "skeleton/integrity_header.h"
 
 namespace anyrig::tokenizer {
 namespace {
 
 void Silence() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
 
-// The integrity header in the user block: "anyrig-h5 1\nbytes N\ndigest HEX\n", zero-padded.
-constexpr hsize_t kHeaderBytes = 512;
-constexpr char kHeaderMagic[] = "anyrig-h5 1\n";
-constexpr char kHdf5Signature[] = "\x89HDF\r\n\x1a\n";
-
-// A 64-bit digest of a byte stream, mixed 8 bytes at a time (every open reads the whole file
-// once for it; its speed on the 240 MB feature cache is not measured yet).
-class StreamDigest {
- public:
-  void Update(const unsigned char* p, size_t n) {
-    for (size_t i = 0; i < n; ++i) {
-      word_ |= static_cast<uint64_t>(p[i]) << (8 * filled_);
-      if (++filled_ == 8) Mix();
-    }
-  }
-  std::string Hex() {
-    const uint64_t length = length_ + filled_;
-    if (filled_ > 0) Mix();
-    word_ = length;
-    Mix();
-    char buf[17];
-    std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h_));
-    return buf;
-  }
-
- private:
-  void Mix() {
-    h_ = (h_ ^ word_) * 0x9E3779B97F4A7C15ULL;
-    h_ ^= h_ >> 29;
-    length_ += 8;
-    word_ = 0;
-    filled_ = 0;
-  }
-  uint64_t h_ = 14695981039346656037ULL, word_ = 0, length_ = 0;
-  int filled_ = 0;
-};
-
-// The digest of `file` from `offset` to its end, and that end.
-bool DigestFrom(FILE* file, long offset, std::string* hex, uint64_t* size) {
-  if (std::fseek(file, offset, SEEK_SET) != 0) return false;
-  StreamDigest digest;
-  std::vector<unsigned char> buffer(1 << 20);
-  uint64_t total = offset;
-  size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), file)) > 0) {
-    digest.Update(buffer.data(), n);
-    total += n;
-  }
-  if (std::ferror(file)) return false;
-  *hex = digest.Hex();
-  *size = total;
-  return true;
-}
-
-// Writes the header into the closed HDF5 file `temp`'s user block.
-bool WriteHeader(const std::string& temp) {
-  FILE* f = std::fopen(temp.c_str(), "r+b");
-  if (f == nullptr) return false;
-  std::string hex;
-  uint64_t size = 0;
-  bool ok = DigestFrom(f, kHeaderBytes, &hex, &size);
-  std::string header = std::string(kHeaderMagic) + "bytes " + std::to_string(size) + "\ndigest " + hex + "\n";
-  header.resize(kHeaderBytes, '\0');
-  ok = ok && std::fseek(f, 0, SEEK_SET) == 0 && std::fwrite(header.data(), 1, header.size(), f) == header.size();
-  return (std::fclose(f) == 0) && ok;
-}
-
-// Empty when `path` holds an intact file of Hdf5Writer; else what is wrong with it.
+// libhdf5 must not see a damaged file (skeleton/integrity_header.h); the advice for a file of
+// anyrig 0.1, written before the header existed.
 std::string CheckIntegrity(const std::string& path) {
-  FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) return "cannot be opened";
-  char header[kHeaderBytes + 1] = {};
-  const size_t got = std::fread(header, 1, kHeaderBytes, f);
-  std::string problem;
-  if (got < sizeof(kHeaderMagic) - 1 || std::memcmp(header, kHeaderMagic, sizeof(kHeaderMagic) - 1) != 0) {
-    problem = std::memcmp(header, kHdf5Signature, 8) == 0 && got >= 8
-                  ? "an HDF5 file without anyrig's integrity header (written by another program, or "
-                    "by anyrig before version 0.2: `anyrig model upgrade OLD -o NEW` converts it)"
-                  : "not an HDF5 file written by anyrig";
-  } else {
-    unsigned long long bytes = 0;
-    char hex[17] = {};
-    if (got < kHeaderBytes ||
-        std::sscanf(header + sizeof(kHeaderMagic) - 1, "bytes %llu\ndigest %16[0-9a-f]\n", &bytes, hex) != 2) {
-      problem = "damaged: its integrity header is unreadable";
-    } else {
-      std::string actual;
-      uint64_t size = 0;
-      if (!DigestFrom(f, kHeaderBytes, &actual, &size)) {
-        problem = "cannot be read";
-      } else if (size < bytes) {
-        problem = "truncated: " + std::to_string(size) + " of the " + std::to_string(bytes) + " bytes written";
-      } else if (size > bytes) {
-        problem = "damaged: " + std::to_string(size) + " bytes where " + std::to_string(bytes) + " were written";
-      } else if (actual != hex) {
-        problem = "damaged: its contents do not match the digest written with them";
-      }
-    }
+  const IntegrityCheck c = CheckIntegrityHeader(path);
+  if (c.kind == IntegrityCheck::Kind::kPlainHdf5) {
+    return c.problem + " (written by another program, or by anyrig before version 0.2: "
+           "`anyrig model upgrade OLD -o NEW` converts it)";
   }
-  std::fclose(f);
-  return problem;
+  return c.problem;
 }
 
 class Handle {
@@ -182,7 +91,7 @@ Result<std::unique_ptr<Hdf5Writer>> Hdf5Writer::Create(const std::string& path) 
   w->path_ = path;
   w->temp_ = path + ".tmp" + std::to_string(getpid());
   Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
-  H5Pset_userblock(fcpl.get(), kHeaderBytes);
+  H5Pset_userblock(fcpl.get(), kIntegrityHeaderBytes);
   w->file_ = H5Fcreate(w->temp_.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT);
   if (w->file_ < 0) return Status::Error(path + ": cannot create " + w->temp_);
   w->lcpl_ = H5Pcreate(H5P_LINK_CREATE);
@@ -286,7 +195,7 @@ Status Hdf5Writer::Commit() {
     return Status::Error(path_ + ": closing " + temp_ + " failed");
   }
   file_ = -1;
-  if (!WriteHeader(temp_)) return Status::Error(path_ + ": cannot write the header of " + temp_);
+  if (!SealIntegrityHeader(temp_)) return Status::Error(path_ + ": cannot write the header of " + temp_);
   if (std::rename(temp_.c_str(), path_.c_str()) != 0) {
     return Status::Error(path_ + ": cannot rename " + temp_ + " into place");
   }

@@ -1,7 +1,9 @@
-// Strict loading of the weight file: missing, extra and mis-shaped tensors, format version.
+// Strict loading of the weight file: missing, extra and mis-shaped tensors, format version,
+// damaged files.
 #include "text/weight_file.h"
 
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -80,6 +82,46 @@ TEST_F(WeightFileTest, RejectsBadInput) {
   EXPECT_FALSE(WriteWeightFile(Path("bad.h5"), file_).ok());
   EXPECT_FALSE(fs::exists(Path("bad.h5")));
   EXPECT_FALSE(WriteWeightFile((dir_ / "no/such/dir/w.h5").string(), file_).ok());
+}
+
+// The integrity header (skeleton/integrity_header.h): a truncated, bit-flipped or header-less
+// weight file is named before libhdf5 reads it; h5py-style readers still open the file.
+TEST_F(WeightFileTest, DamagedFilesAreNamedBeforeHdf5ReadsThem) {
+  ASSERT_TRUE(WriteWeightFile(Path("w.h5"), file_).ok());
+  const auto size = fs::file_size(Path("w.h5"));
+  std::string bytes(size, '\0');
+  { std::ifstream(Path("w.h5"), std::ios::binary).read(&bytes[0], size); }
+  EXPECT_EQ(bytes.rfind("anyrig-h5 1\nbytes " + std::to_string(size) + "\n", 0), 0u);
+  hid_t plain = H5Fopen(Path("w.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(plain, 0) << "the user block hides nothing from libhdf5";
+  if (plain >= 0) H5Fclose(plain);
+
+  { std::ofstream(Path("cut.h5"), std::ios::binary) << bytes.substr(0, size - 100); }
+  auto cut = ReadWeightFile(Path("cut.h5"), 3, shapes_);
+  ASSERT_FALSE(cut.ok());
+  EXPECT_NE(cut.status().message().find(Path("cut.h5") + ": truncated: " +
+                                        std::to_string(size - 100) + " of the " +
+                                        std::to_string(size) + " bytes written"),
+            std::string::npos)
+      << cut.status().message();
+
+  std::string flipped = bytes;
+  flipped[size - 40] ^= 0x10;
+  { std::ofstream(Path("flip.h5"), std::ios::binary) << flipped; }
+  auto flip = ReadWeightFile(Path("flip.h5"), 3, shapes_);
+  ASSERT_FALSE(flip.ok());
+  EXPECT_NE(flip.status().message().find("do not match the digest"), std::string::npos)
+      << flip.status().message();
+
+  // a plain HDF5 file, as anyrig wrote before the header: the message says how to remake it
+  hid_t h5 = H5Fcreate(Path("plain.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  ASSERT_GE(h5, 0);
+  H5Fclose(h5);
+  auto old = ReadWeightFile(Path("plain.h5"), 3, shapes_);
+  ASSERT_FALSE(old.ok());
+  EXPECT_NE(old.status().message().find("without anyrig's integrity header"), std::string::npos);
+  EXPECT_NE(old.status().message().find("scripts/prepare-text-encoder.sh"), std::string::npos)
+      << old.status().message();
 }
 
 TEST_F(WeightFileTest, WritesEmbeddingFiles) {
