@@ -71,6 +71,8 @@ std::vector<ConfigField> Fields(TokenizerConfig& c) {
       {"train", "validate_every", &t.validate_every},
       {"train", "checkpoint_minutes", &t.checkpoint_minutes},
       {"train", "log_every", &t.log_every},
+      {"train", "rig_variants", &t.rig_variants},
+      {"train", "retarget_share", &t.retarget_share},
   };
 }
 
@@ -132,6 +134,12 @@ Status TokenizerConfig::Validate() const {
   if (!(train.lr > 0)) return err("train.lr", "must be positive");
   if (train.validate_every < 1) return err("train.validate_every", "must be positive");
   if (train.log_every < 1) return err("train.log_every", "must be positive");
+  if (train.rig_variants < 0 || train.rig_variants > 64) {
+    return err("train.rig_variants", "must be in [0, 64]");
+  }
+  if (!(train.retarget_share >= 0 && train.retarget_share <= 1)) {
+    return err("train.retarget_share", "must be in [0, 1]");
+  }
   return Status::Ok();
 }
 

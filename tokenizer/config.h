@@ -77,6 +77,11 @@ struct TrainConfig {
   int validate_every = 500;     // steps
   int checkpoint_minutes = 5;
   int log_every = 20;
+  // Retargeting augmentation (train/rig_variants.h): variants made of every training rig, and
+  // the share of sub-batches encoded on one rig and decoded on a variant of it (or back).
+  // With variants, validation also logs the retargeting JP onto them. 0: reconstruction only.
+  int rig_variants = 0;
+  double retarget_share = 0.5;
 };
 
 struct TokenizerConfig {

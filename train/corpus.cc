@@ -22,7 +22,7 @@
 namespace anyrig::train {
 namespace {
 
-constexpr int kCacheVersion = 1;
+constexpr int kCacheVersion = 2;  // 2: End Sites
 
 std::string Join(const std::vector<std::string>& v) {
   std::string out;
@@ -152,6 +152,12 @@ Status WriteCache(const std::string& path, const std::string& key, const Corpus&
     }
     s = w.WriteTensor(g + "/parents", torch::tensor(parents, torch::kInt));
     if (s.ok()) s = w.WriteTensor(g + "/offsets", torch::tensor(offsets, torch::kDouble).view({J, 3}));
+    std::vector<double> ends;  // [E, 4]: parent, offset
+    for (const EndSite& e : r.skeleton.end_sites) ends.insert(ends.end(), {double(e.parent), e.offset.x(), e.offset.y(), e.offset.z()});
+    if (s.ok()) {
+      s = w.WriteTensor(g + "/end_sites", torch::tensor(ends, torch::kDouble)
+                                              .view({static_cast<int64_t>(r.skeleton.end_sites.size()), 4}));
+    }
     if (s.ok()) s = w.WriteTensor(g + "/animated", torch::tensor(std::vector<int>(animated.begin(), animated.end()), torch::kInt));
     if (s.ok()) {
       s = w.WriteTensor(g + "/text", torch::from_blob(const_cast<float*>(r.text.data()),
@@ -198,10 +204,12 @@ Result<Corpus> ReadCache(const std::string& path, const std::string& key) {
     auto parents = r.ReadTensor(g + "/parents");
     auto offsets = r.ReadTensor(g + "/offsets");
     auto animated = r.ReadTensor(g + "/animated");
+    auto ends = r.ReadTensor(g + "/end_sites");
     auto text = r.ReadTensor(g + "/text");
     auto names = r.ReadString(g, "names");
     auto desc = r.ReadString(g, "descriptions");
-    if (!parents.ok() || !offsets.ok() || !animated.ok() || !text.ok() || !names.ok() || !desc.ok()) {
+    if (!parents.ok() || !offsets.ok() || !animated.ok() || !ends.ok() || !text.ok() || !names.ok() ||
+        !desc.ok() || ends->dim() != 2 || ends->size(1) != 4) {
       return Status::Error(path + ": damaged rig " + std::to_string(i));
     }
     rig.key = r.ReadString(g, "key").value();
@@ -223,6 +231,13 @@ Result<Corpus> ReadCache(const std::string& path, const std::string& key) {
       if (rig.animated[j] || j == 0) ch = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
       ch.insert(ch.end(), {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation});
       rig.skeleton.channels.push_back(ch);
+    }
+    for (int64_t e = 0; e < ends->size(0); ++e) {
+      const int parent = static_cast<int>((*ends)[e][0].item<double>());
+      if (parent < 0 || parent >= J) return Status::Error(path + ": damaged rig " + std::to_string(i));
+      rig.skeleton.end_sites.push_back(
+          {parent, Eigen::Vector3d((*ends)[e][1].item<double>(), (*ends)[e][2].item<double>(),
+                                   (*ends)[e][3].item<double>())});
     }
     const torch::Tensor t = text->contiguous();
     rig.text.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());

@@ -8,6 +8,7 @@
 #include "skeleton/features.h"
 #include "skeleton/kinematics.h"
 #include "skeleton/rotation.h"
+#include "train/rig_variants.h"
 
 namespace anyrig::train {
 
@@ -159,18 +160,6 @@ RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion,
   return v;
 }
 
-namespace {
-std::string Renamed(const std::string& name) {
-  const auto ends = [&](const std::string& suffix) {
-    return name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
-  };
-  if (ends("_L")) return "Left" + name.substr(0, name.size() - 2);
-  if (ends("_R")) return "Right" + name.substr(0, name.size() - 2);
-  if (name.rfind("Left", 0) == 0) return name.substr(4) + "_L";
-  if (name.rfind("Right", 0) == 0) return name.substr(5) + "_R";
-  return name;
-}
-}  // namespace
 
 RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motion) {
   const int J = skeleton.num_joints();
@@ -186,14 +175,14 @@ RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motio
   for (int j = 0; j < J; ++j) {
     const int parent = j == 0 ? -1 : index[skeleton.parents[j]];
     if (insert[j]) {
-      v.skeleton.names.push_back("Mid" + Renamed(skeleton.names[j]));
+      v.skeleton.names.push_back("Mid" + OtherSideConvention(skeleton.names[j]));
       v.skeleton.parents.push_back(parent);
       v.skeleton.offsets.push_back(skeleton.offsets[j] * 0.5);
       v.skeleton.channels.push_back({Channel::kZrotation, Channel::kXrotation, Channel::kYrotation});
       source_of.push_back(-1 - j);
     }
     index[j] = static_cast<int>(v.skeleton.names.size());
-    v.skeleton.names.push_back(Renamed(skeleton.names[j]));
+    v.skeleton.names.push_back(OtherSideConvention(skeleton.names[j]));
     v.skeleton.parents.push_back(insert[j] ? index[j] - 1 : parent);
     v.skeleton.offsets.push_back(insert[j] ? skeleton.offsets[j] * 0.5 : skeleton.offsets[j]);
     v.skeleton.channels.push_back(skeleton.channels[j]);

@@ -20,6 +20,7 @@
 #include "train/fine_tune.h"
 #include "train/run_schedule.h"
 #include "train/losses.h"
+#include "train/rig_variants.h"
 #include "train/sampler.h"
 
 namespace anyrig::train {
@@ -45,15 +46,30 @@ tokenizer::CodebookStatistics Merge(const std::vector<tokenizer::CodebookStatist
 }
 
 struct StepResult {
+  Status status;  // a failed variant
   double loss = 0, jp = 0, commitment = 0, windows = 0;
   std::map<std::string, double> parts;
   std::vector<tokenizer::CodebookStatistics> codebook;  // per sub-batch, in slot order
 };
 
-// Forward (and backward when `train`) of the sub-batches; loss weighted by windows.
+// The rig variants of a run (train.rig_variants) and how sub-batches use them.
+struct Variants {
+  const Corpus* corpus = nullptr;
+  std::vector<std::vector<VariantRig>> rigs;  // [corpus rig][k]
+  FeatureOptions features;
+  double fps = 20;
+  double share = 0;  // training: fraction of sub-batches retargeted
+  bool empty() const { return rigs.empty(); }
+};
+enum class Retarget { kNone, kShare, kAll };
+
+// Forward (and backward when `train`) of the sub-batches; loss weighted by windows. With
+// kShare a seeded share of the sub-batches is encoded on its rig and decoded on one of its
+// variants (or the other way round); with kAll every one is decoded on a variant.
 StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBatch>& batches,
                       const std::vector<tokenizer::RigTensors>& rigs, bool train, uint64_t seed,
-                      int64_t step, int global_batch) {
+                      int64_t step, int global_batch, const Variants* variants = nullptr,
+                      Retarget retarget = Retarget::kNone) {
   const tokenizer::TokenizerConfig& cfg = model.config();
   StepResult r;
   std::mt19937_64 rng(StepSeed(seed, step, 3));
@@ -64,13 +80,35 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
   double total_windows = 0;
   for (const SubBatch& sb : batches) total_windows += sb.features.size(0);
   for (const SubBatch& sb : batches) {
-    const tokenizer::RigTensors& rig = rigs[sb.rig];
+    const tokenizer::RigTensors* in_rig = &rigs[sb.rig];
+    const tokenizer::RigTensors* out_rig = in_rig;
+    torch::Tensor in_raw = sb.features, out_raw = sb.features;
+    if (variants != nullptr && retarget != Retarget::kNone && !variants->empty()) {
+      const std::vector<VariantRig>& mine = variants->rigs[sb.rig];
+      std::mt19937_64 vr(StepSeed(seed, step, 5 + 1000 * sb.slot));
+      std::uniform_real_distribution<double> unit(0, 1);
+      const bool use = retarget == Retarget::kAll || unit(vr) < variants->share;
+      const int k = retarget == Retarget::kAll
+                        ? (sb.rig + sb.slot) % static_cast<int>(mine.size())
+                        : std::uniform_int_distribution<int>(0, static_cast<int>(mine.size()) - 1)(vr);
+      const bool onto_variant = retarget == Retarget::kAll || unit(vr) < 0.5;
+      if (use) {
+        auto f = VariantFeatures(variants->corpus->rigs[sb.rig], mine[k], sb.features,
+                                 variants->fps, variants->features);
+        if (!f.ok()) {
+          r.status = f.status();
+          return r;
+        }
+        (onto_variant ? out_raw : in_raw) = std::move(f).value();
+        (onto_variant ? out_rig : in_rig) = &mine[k].tensors;
+      }
+    }
     const int64_t B = sb.features.size(0);
     // per slot, so a data-parallel rank draws the noise one process would for this slot
     auto noise_gen = at::make_generator<at::CPUGeneratorImpl>(StepSeed(seed, step, 4 + 1000 * sb.slot));
     const double share = B / static_cast<double>(train ? global_batch : total_windows);
-    const torch::Tensor input = model.NormalizeInput(sb.features, rig);
-    tokenizer::EncodeResult enc = model.network->Encode(input, rig);
+    const torch::Tensor input = model.NormalizeInput(in_raw, *in_rig);
+    tokenizer::EncodeResult enc = model.network->Encode(input, *in_rig);
     torch::Tensor latent = enc.latent, reg;
     if (cfg.bottleneck.kind == "rvq") {
       const int64_t Tq = latent.size(1), L = latent.size(2);
@@ -90,8 +128,9 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
       reg = cfg.bottleneck.kl_weight * kl;
       r.commitment += kl.item<double>() * share;
     }
-    const torch::Tensor output = model.network->Decode(latent, rig);
-    LossTerms terms = ReconstructionLoss(model, sb.features, input, output, rig);
+    const torch::Tensor output = model.network->Decode(latent, *out_rig);
+    const torch::Tensor target = out_rig == in_rig ? input : model.NormalizeInput(out_raw, *out_rig);
+    LossTerms terms = ReconstructionLoss(model, out_raw, target, output, *out_rig);
     const torch::Tensor loss = (terms.total + reg) * share;
     if (train) loss.backward();
     r.loss += loss.item<double>();
@@ -264,6 +303,22 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     if (!t.ok()) return t.status();
     rigs.push_back(std::move(t).value());
   }
+  Variants variants;
+  variants.corpus = &*corpus;
+  variants.fps = cfg.data.fps;
+  variants.share = cfg.train.retarget_share;
+  variants.features.contact_height = cfg.data.contact_height;
+  variants.features.contact_speed = cfg.data.contact_speed;
+  if (cfg.train.rig_variants > 0) {
+    const auto began = Clock::now();
+    auto made = MakeVariantRigs(*corpus, cfg.train.rig_variants, o.seed, model->stats(),
+                                cfg.model.text_dim, encoder->get());
+    if (!made.ok()) return made.status().WithPrefix("train.rig_variants");
+    variants.rigs = std::move(made).value();
+    log << "rig variants: " << cfg.train.rig_variants << " of each of " << corpus->rigs.size()
+        << " rigs in " << Fmt(std::chrono::duration<double>(Clock::now() - began).count(), 3)
+        << " s, retarget share " << variants.share << "\n";
+  }
   WindowSampler sampler(*corpus, train_clips, cfg.data, cfg.bottleneck.downsample);
   WindowSampler validation(*corpus, val_clips, cfg.data, cfg.bottleneck.downsample);
   const std::vector<SubBatch> val_batches =
@@ -327,7 +382,9 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     const std::vector<SubBatch> batches = sampler.Sample(
         o.seed, step, cfg.train.batch, cfg.train.rigs_per_step, rank, world);
     adam.ZeroGrad();
-    StepResult r = RunBatches(*model, batches, rigs, true, o.seed, step, cfg.train.batch);
+    StepResult r = RunBatches(*model, batches, rigs, true, o.seed, step, cfg.train.batch,
+                              &variants, Retarget::kShare);
+    if (!r.status.ok()) return r.status.WithPrefix("step " + std::to_string(step));
     const double comm_before = (*comm)->communication_seconds();
     Status synced = (*comm)->AllReduceGradients(adam.params());
     tokenizer::CodebookStatistics codebook;
@@ -375,10 +432,17 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
       torch::NoGradGuard no_grad;
       model->network->eval();
       StepResult v = RunBatches(*model, val_batches, rigs, false, o.seed, step, cfg.train.batch);
-      model->network->train();
       log << "validate step " << step << " loss " << Fmt(v.loss) << " jp " << Fmt(100 * v.jp, 3)
-          << "%h (" << v.windows << " " << validation_split << " windows, facing frame)\n"
-          << std::flush;
+          << "%h (" << v.windows << " " << validation_split << " windows, facing frame)\n";
+      if (!variants.empty()) {
+        StepResult vr = RunBatches(*model, val_batches, rigs, false, o.seed, step,
+                                   cfg.train.batch, &variants, Retarget::kAll);
+        if (!vr.status.ok()) return vr.status.WithPrefix("validation");
+        log << "validate step " << step << " retarget jp " << Fmt(100 * vr.jp, 3)
+            << "%h (the same windows decoded onto rig variants)\n";
+      }
+      model->network->train();
+      log << std::flush;
     }
     // Rank 0's clock decides for every rank.
     auto agreed = (*comm)->AgreeOn(static_cast<int>(schedule.AfterStep(step >= last)));

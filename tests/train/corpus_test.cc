@@ -300,6 +300,11 @@ void ExpectSameCorpus(const Corpus& a, const Corpus& b) {
     for (size_t j = 0; j < x.skeleton.offsets.size(); ++j) {
       EXPECT_EQ(x.skeleton.offsets[j], y.skeleton.offsets[j]) << x.name << " joint " << j;
     }
+    ASSERT_EQ(x.skeleton.end_sites.size(), y.skeleton.end_sites.size()) << x.name;
+    for (size_t e = 0; e < x.skeleton.end_sites.size(); ++e) {
+      EXPECT_EQ(x.skeleton.end_sites[e].parent, y.skeleton.end_sites[e].parent);
+      EXPECT_EQ(x.skeleton.end_sites[e].offset, y.skeleton.end_sites[e].offset) << x.name;
+    }
     EXPECT_EQ(x.animated, y.animated);
     EXPECT_EQ(x.descriptions, y.descriptions);
     EXPECT_EQ(x.text, y.text);

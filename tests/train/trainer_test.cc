@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <regex>
 #include <sstream>
 
 #include "tests/train/train_test_util.h"
@@ -270,6 +271,57 @@ TEST_F(TrainerTest, ValidatesOnTheManifestsTestSplit) {
   // validate_every 5 in the tiny config
   EXPECT_TRUE(Contains(log, "validate step 5 loss ")) << log;
   EXPECT_TRUE(Contains(log, "(1 test windows, facing frame)")) << log;
+}
+
+// Retargeting augmentation: sub-batches decoded onto rig variants train, validation logs the
+// JP on the variants, and a resumed run still equals an uninterrupted one.
+TEST_F(TrainerTest, RigVariantsTrainAndValidateTheRetargetingLoss) {
+  testing_support::WriteText(
+      dir_.File("data/manifest.jsonl"),
+      R"({"file": "fox_walk.bvh", "species": "fox", "family": "quadruped", "split": "train"})"
+      "\n"
+      R"({"file": "human_accad_walk.bvh", "species": "human", "family": "human", "split": "train"})"
+      "\n"
+      R"({"file": "human_cmu_walk.bvh", "species": "human", "family": "human", "split": "test"})"
+      "\n");
+  const std::string config =
+      ConfigWith("variants.yaml", "  rig_variants: 2\n  retarget_share: 1.0\n");
+  auto options = [&](const std::string& out) {
+    TrainTokenizerOptions o = Options(out, 5);
+    o.config = config;
+    o.corpus.folder.clear();
+    o.corpus.manifest = dir_.File("data/manifest.jsonl");
+    o.validation_split = "test";
+    return o;
+  };
+  const std::string straight = Train(options("straight"));
+  EXPECT_TRUE(Contains(straight, "rig variants: 2 of each of 3 rigs")) << straight;
+  EXPECT_TRUE(Contains(straight, "retarget share 1")) << straight;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(straight, m, std::regex(R"(validate step 5 retarget jp ([0-9.e+-]+)%h)")))
+      << straight;
+  EXPECT_GT(std::stod(m[1]), 0);
+  const auto losses = LoggedLosses(straight);
+  ASSERT_EQ(losses.size(), 5u);
+  for (const auto& l : losses) EXPECT_TRUE(std::isfinite(l.second));
+  // the variants change the training: not the run without them
+  TrainTokenizerOptions plain = options("plain");
+  plain.config = TinyConfigPath();
+  Train(plain);
+  auto with = LoadModel(dir_.File("straight/model.h5"));
+  auto without = LoadModel(dir_.File("plain/model.h5"));
+  ASSERT_TRUE(with && without);
+  EXPECT_NE(with->Hash(), without->Hash());
+  // stopped after one step and resumed: the same model
+  TrainTokenizerOptions first = options("resumed");
+  first.max_minutes = 1e-9;
+  Train(first);
+  TrainTokenizerOptions second = options("resumed");
+  second.resume = true;
+  Train(second);
+  auto resumed = LoadModel(dir_.File("resumed/model.h5"));
+  ASSERT_TRUE(resumed);
+  EXPECT_EQ(DifferentTensors(*with, *resumed), std::vector<std::string>{});
 }
 
 TEST_F(TrainerTest, ErrorsNameWhatIsWrong) {

@@ -1,0 +1,254 @@
+#include "train/rig_variants.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <random>
+
+#include "skeleton/canonical.h"
+#include "skeleton/describer.h"
+#include "skeleton/kinematics.h"
+#include "text/sentence_encoder.h"
+
+namespace anyrig::train {
+namespace {
+
+uint64_t Fnv1a(const std::string& s, uint64_t h = 1469598103934665603ULL) {
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ULL;
+  return h;
+}
+
+// Vertical extent of the rest pose (End Sites included) and its lowest point.
+void RestExtent(const Skeleton& s, double* lowest, double* extent) {
+  const WorldMotion rest = RestPoseWorld(s);
+  double lo = 1e300, hi = -1e300;
+  for (const Eigen::Vector3d& p : rest.positions) lo = std::min(lo, p.y()), hi = std::max(hi, p.y());
+  for (const Eigen::Vector3d& p : rest.end_sites) lo = std::min(lo, p.y()), hi = std::max(hi, p.y());
+  *lowest = lo;
+  *extent = hi - lo;
+}
+
+// 5th percentile over frames of each frame's lowest joint or End Site.
+double LowPercentile(const Skeleton& s, const Motion& m) {
+  const WorldMotion w = ForwardKinematics(s, m);
+  std::vector<double> low(w.num_frames, 1e300);
+  for (int t = 0; t < w.num_frames; ++t) {
+    for (int j = 0; j < w.num_joints; ++j) low[t] = std::min(low[t], w.position(t, j).y());
+    for (int e = 0; e < w.num_end_sites; ++e) {
+      low[t] = std::min(low[t], w.end_sites[static_cast<size_t>(t) * w.num_end_sites + e].y());
+    }
+  }
+  if (low.empty()) return 0;
+  const size_t k = low.size() / 20;
+  std::nth_element(low.begin(), low.begin() + k, low.end());
+  return low[k];
+}
+
+// Sentence -> embedding: the corpus rigs' own, and each new sentence embedded alone, so a
+// variant's embeddings never depend on what else was embedded in one batch (a resumed run,
+// whose corpus comes from the cache, must build the same variants bit for bit).
+class Embeddings {
+ public:
+  Embeddings(const Corpus& corpus, text::SentenceEncoder* encoder, int dim)
+      : encoder_(encoder), dim_(dim) {
+    for (const CorpusRig& r : corpus.rigs) {
+      for (size_t j = 0; j < r.descriptions.size(); ++j) {
+        known_.emplace(r.descriptions[j],
+                       std::vector<float>(r.text.begin() + j * dim, r.text.begin() + (j + 1) * dim));
+      }
+    }
+  }
+  Result<std::vector<float>> Of(const std::vector<std::string>& sentences) {
+    std::vector<float> out;
+    for (const std::string& s : sentences) {
+      auto found = known_.find(s);
+      if (found == known_.end()) {
+        auto e = encoder_->EmbedUncached({s});
+        if (!e.ok()) return e.status();
+        if (e->size() != static_cast<size_t>(dim_)) return Status::Error("embedding of an unexpected size");
+        found = known_.emplace(s, std::move(e).value()).first;
+      }
+      out.insert(out.end(), found->second.begin(), found->second.end());
+    }
+    return out;
+  }
+
+ private:
+  text::SentenceEncoder* encoder_;
+  int dim_;
+  std::map<std::string, std::vector<float>> known_;
+};
+
+Result<VariantRig> MakeVariant(const CorpusRig& base, int base_index, int k, uint64_t seed,
+                               const FeatureStats& stats, int text_dim, Embeddings* embeddings) {
+  const Skeleton& s = base.skeleton;
+  const int J = s.num_joints();
+  std::mt19937_64 rng(Fnv1a(base.key, seed * 1000003ULL + static_cast<uint64_t>(k)));
+  std::uniform_real_distribution<double> log_factor(std::log(0.8), std::log(1.25));
+  std::uniform_real_distribution<double> unit(0, 1);
+  std::vector<double> f(J, 1.0);
+  for (int j = 1; j < J; ++j) f[j] = std::exp(log_factor(rng));
+  const auto pairs = FindSidePairs(s);
+  for (const auto& [l, r] : pairs) f[r] = f[l];
+
+  // odd k: joints inserted into limb bones (both ends sided), names maybe converted
+  std::vector<double> insert_at(J, 0);  // fraction of the bone where the new joint sits
+  bool rename = false;
+  if (k % 2 == 1) {
+    std::vector<bool> sided(J, false);
+    for (const auto& [l, r] : pairs) sided[l] = sided[r] = true;
+    for (int j = 1; j < J; ++j) {
+      const bool eligible = sided[j] && sided[s.parents[j]] && s.offsets[j].norm() > 1e-9;
+      const double u = unit(rng), at = 0.3 + 0.4 * unit(rng);
+      if (eligible && u < 0.5) insert_at[j] = at;
+    }
+    rename = unit(rng) < 0.5;
+  }
+  const auto name_of = [&](int j) { return rename ? OtherSideConvention(s.names[j]) : s.names[j]; };
+
+  VariantRig v;
+  v.base = base_index;
+  Skeleton& out = v.rig.skeleton;
+  std::vector<int> index(J, -1);
+  const std::vector<Channel> rotation = {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation};
+  const std::vector<Channel> position_rotation = {Channel::kXposition, Channel::kYposition,
+                                                  Channel::kZposition, Channel::kZrotation,
+                                                  Channel::kXrotation, Channel::kYrotation};
+  for (int j = 0; j < J; ++j) {
+    const int parent = j == 0 ? -1 : index[s.parents[j]];
+    const Eigen::Vector3d offset = s.offsets[j] * f[j];
+    if (insert_at[j] > 0) {
+      out.names.push_back("Mid" + name_of(j));
+      out.parents.push_back(parent);
+      out.offsets.push_back(offset * insert_at[j]);
+      out.channels.push_back(rotation);
+      v.source_of.push_back(-1);
+    }
+    index[j] = out.num_joints();
+    out.names.push_back(name_of(j));
+    out.parents.push_back(insert_at[j] > 0 ? index[j] - 1 : parent);
+    out.offsets.push_back(insert_at[j] > 0 ? Eigen::Vector3d(offset * (1 - insert_at[j])) : offset);
+    // as the corpus cache has them: positions where the base carries t (and at the root)
+    out.channels.push_back(base.animated[j] || j == 0 ? position_rotation : rotation);
+    v.source_of.push_back(j);
+  }
+  for (EndSite e : s.end_sites) {
+    e.offset *= f[e.parent];
+    e.parent = index[e.parent];
+    out.end_sites.push_back(e);
+  }
+  // names must stay unique (a converted name may meet an existing one)
+  for (int j = 0; j < out.num_joints(); ++j) {
+    while (std::count(out.names.begin(), out.names.end(), out.names[j]) > 1) out.names[j] += "_v";
+  }
+  // back to height 1, as canonical form has it
+  double base_low, base_extent, low, extent;
+  RestExtent(s, &base_low, &base_extent);
+  RestExtent(out, &low, &extent);
+  v.length_scale = base_extent > 1e-9 ? extent / base_extent : 1.0;
+  for (Eigen::Vector3d& o : out.offsets) o /= v.length_scale;
+  for (EndSite& e : out.end_sites) e.offset /= v.length_scale;
+  RestExtent(out, &low, &extent);
+  const double base_root = -base_low, root = -low;  // rest root height above the lowest point
+  v.root_scale = base_root > 1e-6 && root > 1e-6 ? root / base_root : 1.0;
+  Status valid = out.Validate();
+  if (!valid.ok()) return valid.WithPrefix(base.name + " variant " + std::to_string(k));
+
+  CorpusRig& rig = v.rig;
+  rig.key = base.key + "/variant" + std::to_string(k);
+  rig.name = base.name + " variant " + std::to_string(k);
+  rig.species = base.species;
+  rig.family = base.family;
+  rig.height = base.height * v.length_scale;
+  rig.cm_per_unit = base.cm_per_unit;
+  rig.animated.assign(out.num_joints(), false);
+  for (int j = 0; j < out.num_joints(); ++j) {
+    if (v.source_of[j] >= 0) rig.animated[j] = base.animated[v.source_of[j]];
+  }
+  const WorldMotion rest = RestPoseWorld(out);
+  auto descriptions = DescribeJoints(out, rest.positions, rest.end_sites);
+  if (!descriptions.ok()) return descriptions.status().WithPrefix(rig.name);
+  for (const JointDescription& d : *descriptions) rig.descriptions.push_back(d.text);
+  auto text = embeddings->Of(rig.descriptions);
+  if (!text.ok()) return text.status().WithPrefix(rig.name);
+  rig.text = std::move(text).value();
+  auto tensors = MakeRigTensors(rig, stats, text_dim);
+  if (!tensors.ok()) return tensors.status();
+  v.tensors = std::move(tensors).value();
+  return v;
+}
+
+}  // namespace
+
+std::string OtherSideConvention(const std::string& name) {
+  const auto ends = [&](const std::string& suffix) {
+    return name.size() > suffix.size() &&
+           name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  if (ends("_L")) return "Left" + name.substr(0, name.size() - 2);
+  if (ends("_R")) return "Right" + name.substr(0, name.size() - 2);
+  if (name.rfind("Left", 0) == 0 && name.size() > 4) return name.substr(4) + "_L";
+  if (name.rfind("Right", 0) == 0 && name.size() > 5) return name.substr(5) + "_R";
+  return name;
+}
+
+Result<std::vector<std::vector<VariantRig>>> MakeVariantRigs(
+    const Corpus& corpus, int per_rig, uint64_t seed, const FeatureStats& stats, int text_dim,
+    text::SentenceEncoder* encoder) {
+  if (encoder == nullptr) return Status::Error("rig variants: no sentence encoder");
+  std::vector<std::vector<VariantRig>> all(corpus.rigs.size());
+  Embeddings embeddings(corpus, encoder, text_dim);
+  for (size_t r = 0; r < corpus.rigs.size(); ++r) {
+    for (int k = 0; k < per_rig; ++k) {
+      auto v = MakeVariant(corpus.rigs[r], static_cast<int>(r), k, seed, stats, text_dim, &embeddings);
+      if (!v.ok()) return v.status();
+      all[r].push_back(std::move(v).value());
+    }
+  }
+  return all;
+}
+
+Result<torch::Tensor> VariantFeatures(const CorpusRig& base, const VariantRig& variant,
+                                      const torch::Tensor& windows, double fps,
+                                      const FeatureOptions& options) {
+  const Skeleton& s = base.skeleton;
+  const Skeleton& vs = variant.rig.skeleton;
+  const int64_t B = windows.size(0), T = windows.size(1), J = windows.size(2);
+  if (windows.dim() != 4 || J != s.num_joints() || windows.size(3) != kDynamicFeatureDim) {
+    return Status::Error(base.name + ": windows of shape " + std::to_string(windows.dim()) +
+                         "-D do not fit the rig");
+  }
+  const torch::Tensor src = windows.to(torch::kFloat).contiguous();
+  const int VJ = vs.num_joints();
+  torch::Tensor result = torch::empty({B, T, VJ, kDynamicFeatureDim}, torch::kFloat);
+  FeatureExtractor extractor(options);
+  DynamicFeatures in, out;
+  for (int64_t b = 0; b < B; ++b) {
+    in.Reset(static_cast<int>(T), static_cast<int>(J), kDynamicFeatureDim, fps);
+    const float* p = src[b].data_ptr<float>();
+    std::copy(p, p + in.values.size(), in.values.begin());
+    auto motion = OutputToMotion(s, DynamicToOutput(in));
+    if (!motion.ok()) return motion.status().WithPrefix(base.name);
+    motion->fps = fps;
+    Motion m = Motion::RestPose(vs, static_cast<int>(T), fps);
+    for (int t = 0; t < T; ++t) {
+      for (int k = 0; k < VJ; ++k) {
+        const int j = variant.source_of[k];
+        if (j < 0) continue;  // an inserted joint stays at rest
+        m.rotation(t, k) = motion->rotation(t, j);
+        m.translation(t, k) =
+            k == 0 ? Eigen::Vector3d(motion->translation(t, 0) * variant.root_scale)
+                   : Eigen::Vector3d(vs.offsets[k] +
+                                     (motion->translation(t, j) - s.offsets[j]) / variant.length_scale);
+      }
+    }
+    const double shift = LowPercentile(s, *motion) - LowPercentile(vs, m);
+    for (int t = 0; t < T; ++t) m.translation(t, 0).y() += shift;
+    Status e = extractor.Extract(vs, m, &out);
+    if (!e.ok()) return e.WithPrefix(variant.rig.name);
+    std::copy(out.values.begin(), out.values.end(), result[b].data_ptr<float>());
+  }
+  return result;
+}
+
+}  // namespace anyrig::train
