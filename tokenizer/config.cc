@@ -1,5 +1,6 @@
 #include "tokenizer/config.h"
 
+#include <algorithm>
 #include <vector>
 
 #include "skeleton/file_io.h"
@@ -160,7 +161,17 @@ Result<TokenizerConfig> LoadTokenizerConfig(const std::string& path) {
 
 std::string TokenizerConfigToYaml(const TokenizerConfig& config) {
   TokenizerConfig copy = config;
-  return ConfigFieldsToYaml(Fields(copy));
+  std::vector<ConfigField> fields = Fields(copy);
+  // The text is part of a model's hash (TokenizerModel::Hash), which generator files record:
+  // keys added later are left out at their defaults, so every earlier model keeps its hash.
+  const TrainConfig defaults;
+  fields.erase(std::remove_if(fields.begin(), fields.end(), [&](const ConfigField& f) {
+                 return (f.key == "rig_variants" && copy.train.rig_variants == defaults.rig_variants) ||
+                        (f.key == "retarget_share" &&
+                         copy.train.retarget_share == defaults.retarget_share);
+               }),
+               fields.end());
+  return ConfigFieldsToYaml(fields);
 }
 
 }  // namespace anyrig::tokenizer

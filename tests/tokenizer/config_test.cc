@@ -269,5 +269,24 @@ TEST(ConfigTest, FuzzFindingsAreClearErrors) {
   EXPECT_GT(seen, 0);
 }
 
+// Keys added after 0.2 stay out of the YAML at their defaults: the YAML is part of a model's
+// hash, which generator files record, so the shipped pair must keep matching.
+TEST(TokenizerConfigTest, LaterKeysAtTheirDefaultsLeaveTheYamlAsBefore) {
+  TokenizerConfig c;
+  const std::string plain = TokenizerConfigToYaml(c);
+  EXPECT_EQ(plain.find("rig_variants"), std::string::npos) << plain;
+  EXPECT_EQ(plain.find("retarget_share"), std::string::npos) << plain;
+  c.train.rig_variants = 8;
+  c.train.retarget_share = 0.25;
+  const std::string yaml = TokenizerConfigToYaml(c);
+  EXPECT_NE(yaml.find("rig_variants: 8"), std::string::npos) << yaml;
+  auto back = ParseTokenizerConfig(yaml, "dumped.yaml");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->train.rig_variants, 8);
+  EXPECT_EQ(back->train.retarget_share, 0.25);
+  c.train.retarget_share = 1.5;
+  EXPECT_NE(c.Validate().message().find("train.retarget_share"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace anyrig::tokenizer
