@@ -61,7 +61,10 @@ TEST_F(CmdTextTest, IdsFileAndHdf5Output) {
   EXPECT_EQ(ids.out, "[1786,1133,120,102]\n[11,959,2696]\n[30,57]\n");
   const RunResult h5 = Run("text embed -o '" + dir_ + "/e.h5' --file '" + dir_ + "/in.txt'");
   ASSERT_EQ(h5.exit_code, 0) << h5.err;
-  EXPECT_EQ(Slurp(dir_ + "/e.h5").substr(1, 3), "HDF");
+  // anyrig's integrity header in the 512-byte user block, then the HDF5 signature
+  const std::string bytes = Slurp(dir_ + "/e.h5");
+  EXPECT_EQ(bytes.substr(0, 12), "anyrig-h5 1\n");
+  EXPECT_EQ(bytes.substr(513, 3), "HDF");
 }
 
 TEST_F(CmdTextTest, SimilarPrintsTheCosine) {
