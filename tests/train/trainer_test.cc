@@ -56,6 +56,18 @@ class TrainerTest : public ::testing::Test {
     return log.str();
   }
 
+  // data/manifest.jsonl: the fox and the ACCAD walk to train on, the CMU walk to test on.
+  void WriteManifestWithATestClip() {
+  testing_support::WriteText(
+      dir_.File("data/manifest.jsonl"),
+      R"({"file": "fox_walk.bvh", "species": "fox", "family": "quadruped", "split": "train"})"
+      "\n"
+      R"({"file": "human_accad_walk.bvh", "species": "human", "family": "human", "split": "train"})"
+      "\n"
+      R"({"file": "human_cmu_walk.bvh", "species": "human", "family": "human", "split": "test"})"
+      "\n");
+  }
+
   std::string ConfigWith(const std::string& name, const std::string& extra) {
     const std::string path = dir_.File(name);
     testing_support::WriteText(path, testing_support::ReadText(TinyConfigPath()) + extra);
@@ -254,14 +266,7 @@ TEST_F(TrainerTest, HalfModelsAndVaeBottlenecks) {
 }
 
 TEST_F(TrainerTest, ValidatesOnTheManifestsTestSplit) {
-  testing_support::WriteText(
-      dir_.File("data/manifest.jsonl"),
-      R"({"file": "fox_walk.bvh", "species": "fox", "family": "quadruped", "split": "train"})"
-      "\n"
-      R"({"file": "human_accad_walk.bvh", "species": "human", "family": "human", "split": "train"})"
-      "\n"
-      R"({"file": "human_cmu_walk.bvh", "species": "human", "family": "human", "split": "test"})"
-      "\n");
+  WriteManifestWithATestClip();
   TrainTokenizerOptions o = Options("run", 5);
   o.corpus.folder.clear();
   o.corpus.manifest = dir_.File("data/manifest.jsonl");
@@ -276,14 +281,7 @@ TEST_F(TrainerTest, ValidatesOnTheManifestsTestSplit) {
 // Retargeting augmentation: sub-batches decoded onto rig variants train, validation logs the
 // JP on the variants, and a resumed run still equals an uninterrupted one.
 TEST_F(TrainerTest, RigVariantsTrainAndValidateTheRetargetingLoss) {
-  testing_support::WriteText(
-      dir_.File("data/manifest.jsonl"),
-      R"({"file": "fox_walk.bvh", "species": "fox", "family": "quadruped", "split": "train"})"
-      "\n"
-      R"({"file": "human_accad_walk.bvh", "species": "human", "family": "human", "split": "train"})"
-      "\n"
-      R"({"file": "human_cmu_walk.bvh", "species": "human", "family": "human", "split": "test"})"
-      "\n");
+  WriteManifestWithATestClip();
   const std::string config =
       ConfigWith("variants.yaml", "  rig_variants: 2\n  retarget_share: 1.0\n");
   auto options = [&](const std::string& out) {
