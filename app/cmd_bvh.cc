@@ -3,11 +3,14 @@
 //   anyrig bvh info FILE [--joints]
 //   anyrig bvh convert IN -o OUT [--fps N] [--order ZYX] [--portable] [--via-features]
 //   anyrig bvh describe FILE [-o joints.yaml]
+//   anyrig bvh profile FILE --reference-frame N -o rig.yaml
 //
 // Exit codes: 0 ok, 1 a problem with the input (the message names file and line), 2 usage.
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -23,6 +26,7 @@
 #include "skeleton/describer.h"
 #include "skeleton/feature_path.h"
 #include "skeleton/features.h"
+#include "skeleton/file_io.h"
 #include "skeleton/kinematics.h"
 #include "skeleton/resample.h"
 #include "skeleton/rig_profile.h"
@@ -502,6 +506,160 @@ int RunDescribe(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
+// ---- bvh profile
+
+const std::vector<OptionSpec>& ProfileCommandOptions() {
+  static const std::vector<OptionSpec> specs = [] {
+    std::vector<OptionSpec> v = {
+        {"--output", "-o", "YAML", "the rig profile to write (required; written atomically)"},
+        {"--reference-frame", "", "N",
+         "pin frame N of FILE as the rig's reference pose (default: rest where plausible, "
+         "else frame 0)"},
+        {"--name", "", "NAME", "profile name (default: the matching profile's, else the file stem)"},
+        {"--cm-per-unit", "", "X", "centimetres per source unit (default: the matching profile's)"},
+    };
+    for (OptionSpec& o : ProfileOptions()) v.push_back(o);
+    return v;
+  }();
+  return specs;
+}
+
+void ProfileCommandHelp(std::ostream& out) {
+  out << "usage: anyrig bvh profile FILE --reference-frame N -o rig.yaml [options]\n\n"
+         "Writes a rig profile (configs/rigs/*.yaml) for FILE's rig that pins its reference\n"
+         "pose, the pose every canonical rotation is measured from, so that every clip of the\n"
+         "rig shares it. The model learned human rigs whose reference is a standing pose with\n"
+         "the arms down; a human rig whose BVH rest pose is a T-pose reads best with a standing\n"
+         "frame pinned. The match rules, unit and axes come from the profile FILE matches now\n"
+         "(only its rules that accept FILE's hierarchy), else a rule is made from FILE. The\n"
+         "profile is checked on FILE before it is written.\n\noptions:\n";
+  PrintOptions(out, ProfileCommandOptions());
+}
+
+// A match rule for `skeleton`: root, joint count, four joint names spread over the rig, and
+// the rest extent (loose: files of one rig differ in End Sites).
+RigMatchRule RuleFor(const Skeleton& skeleton) {
+  RigMatchRule rule;
+  rule.root = skeleton.names[0];
+  rule.num_joints = skeleton.num_joints();
+  const int n = skeleton.num_joints();
+  for (int i = 1; i <= 4 && i < n; ++i) {
+    const std::string& name = skeleton.names[(i * n) / 5];
+    if (std::find(rule.joint_names.begin(), rule.joint_names.end(), name) ==
+        rule.joint_names.end()) {
+      rule.joint_names.push_back(name);
+    }
+  }
+  rule.rest_extent = RestExtent(skeleton);
+  rule.extent_tolerance = 0.25;
+  return rule;
+}
+
+std::string FileStem(const std::string& path) {
+  std::string stem = path.substr(path.find_last_of('/') + 1);
+  const size_t dot = stem.find_last_of('.');
+  return dot == std::string::npos ? stem : stem.substr(0, dot);
+}
+
+int RunProfileCommand(const std::vector<std::string>& args) {
+  ParsedArgs parsed;
+  if (!ParseOrReport(args, 2, ProfileCommandOptions(), "bvh profile", &parsed)) return kExitUsage;
+  if (parsed.help) {
+    ProfileCommandHelp(std::cout);
+    return kExitOk;
+  }
+  if (parsed.positional.size() != 1 || !parsed.Has("--output")) {
+    std::cerr << "anyrig bvh profile: expected one FILE and -o YAML\n\n";
+    ProfileCommandHelp(std::cerr);
+    return kExitUsage;
+  }
+  const std::string& path = parsed.positional[0];
+  const std::string out = parsed.Get("--output");
+  Result<BvhFile> file = ReadBvhFile(path);
+  if (!file.ok()) {
+    std::cerr << "anyrig bvh profile: " << file.status().message() << "\n";
+    return kExitInput;
+  }
+  PrintWarnings(*file);
+  const Skeleton& sk = file->skeleton;
+  Result<RigProfile> base = ChooseProfile(parsed, sk);
+  if (!base.ok()) {
+    std::cerr << "anyrig bvh profile: " << base.status().message() << "\n";
+    return kExitInput;
+  }
+  RigProfile profile = *base;
+  profile.file.clear();
+  profile.match.clear();
+  for (const RigMatchRule& rule : base->match) {
+    if (rule.Matches(sk)) profile.match.push_back(rule);
+  }
+  if (profile.match.empty()) profile.match.push_back(RuleFor(sk));
+  if (parsed.Has("--name")) {
+    profile.name = parsed.Get("--name");
+  } else if (base->file.empty()) {
+    profile.name = FileStem(path);
+  }
+  if (parsed.Has("--cm-per-unit")) {
+    const std::string text = parsed.Get("--cm-per-unit");
+    char* end = nullptr;
+    const double cm = std::strtod(text.c_str(), &end);
+    if (text.empty() || *end != '\0' || !std::isfinite(cm) || cm <= 0.0) {
+      std::cerr << "anyrig bvh profile: --cm-per-unit must be a positive number, got '" << text
+                << "'\n";
+      return kExitUsage;
+    }
+    profile.cm_per_unit = cm;
+  }
+  if (parsed.Has("--reference-frame")) {
+    const std::string text = parsed.Get("--reference-frame");
+    char* end = nullptr;
+    const long frame = std::strtol(text.c_str(), &end, 10);
+    if (text.empty() || *end != '\0' || frame < 0 || frame > 1000000000L) {
+      std::cerr << "anyrig bvh profile: --reference-frame must be a frame number, got '" << text
+                << "'\n";
+      return kExitUsage;
+    }
+    if (frame >= file->motion.num_frames) {
+      std::cerr << "anyrig bvh profile: " << path << ": --reference-frame " << frame
+                << " is past the file's " << file->motion.num_frames << " frames; nothing written\n";
+      return kExitInput;
+    }
+    // Angles in the file's own rotation order, so they read like its MOTION lines.
+    Result<EulerOrder> order = ParseEulerOrder(RotationOrderName(sk.channels[0]));
+    profile.reference_pose =
+        PinPose(sk, PoseAtFrame(file->motion, static_cast<int>(frame)), order.ok() ? *order : EulerOrder{2, 0, 1},
+                FileStem(path) + ".bvh frame " + std::to_string(frame));
+  } else {
+    profile.reference_pose = ReferencePoseSpec();  // auto
+  }
+  // Check it before writing: it reads back, matches FILE and gives FILE a canonical form.
+  const std::string yaml = "# Rig profile for the '" + profile.name +
+                           "' skeleton; written by `anyrig bvh profile " + FileStem(path) +
+                           ".bvh`; see skeleton/rig_profile.h.\n" + RigProfileToYaml(profile);
+  Result<RigProfile> again = ParseRigProfile(yaml, out);
+  if (!again.ok() || !again->Matches(sk)) {
+    std::cerr << "anyrig bvh profile: " << out << ": the profile made for " << path
+              << (again.ok() ? " does not match it" : " does not read back: " +
+                                                          again.status().message())
+              << "; nothing written\n";
+    return kExitInput;
+  }
+  Result<CanonicalRig> rig = MakeCanonicalRig(sk, file->motion, *again);
+  if (!rig.ok()) {
+    std::cerr << "anyrig bvh profile: " << path << ": canonical form with the new profile: "
+              << rig.status().message() << "; nothing written\n";
+    return kExitInput;
+  }
+  const Status written = WriteFileAtomically(out, yaml);
+  if (!written.ok()) {
+    std::cerr << "anyrig bvh profile: " << written.message() << "\n";
+    return kExitInput;
+  }
+  std::cerr << "wrote " << out << ": profile '" << profile.name << "', reference pose "
+            << rig->reference_source << ", height " << FormatNumber(rig->height) << " units\n";
+  return kExitOk;
+}
+
 // ---- bvh
 
 void BvhHelp(std::ostream& out) {
@@ -509,7 +667,8 @@ void BvhHelp(std::ostream& out) {
          "subcommands:\n"
          "  info FILE [--joints]          what a BVH file holds\n"
          "  convert IN -o OUT [options]   rewrite a BVH file (layout, Euler order, fps)\n"
-         "  describe FILE [-o YAML]       describe every joint in English\n\n"
+         "  describe FILE [-o YAML]       describe every joint in English\n"
+         "  profile FILE -o YAML          a rig profile with a pinned reference pose\n\n"
          "Run 'anyrig bvh SUBCOMMAND --help' for its options.\n";
 }
 
@@ -526,12 +685,13 @@ int RunBvh(const std::vector<std::string>& args) {
   if (sub == "info") return RunInfo(args);
   if (sub == "convert") return RunConvert(args);
   if (sub == "describe") return RunDescribe(args);
+  if (sub == "profile") return RunProfileCommand(args);
   std::cerr << "anyrig bvh: unknown subcommand '" << sub << "'\n\n";
   BvhHelp(std::cerr);
   return kExitUsage;
 }
 
-const CommandRegistration kBvh{"bvh", "read, convert and describe BVH files", RunBvh};
+const CommandRegistration kBvh{"bvh", "read, convert, describe and profile BVH files", RunBvh};
 
 }  // namespace
 }  // namespace anyrig::app

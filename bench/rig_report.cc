@@ -9,6 +9,7 @@
 // --write-profiles pins each rig's reference pose from one chosen clip (Quaternius: its Idle
 // clip; Bandai: walk_normal_001; ACCAD: A1_Stand; all frame 0) unless the rig's BVH rest pose
 // is plausible (then `from: rest`), so every clip of a rig gets the same canonical rest pose.
+// Profiles written by `anyrig bvh profile` (configs/rigs/cmu*.yaml) are kept.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -144,6 +145,17 @@ int WriteProfiles(const std::string& data, const std::vector<std::string>& order
                   const std::map<std::string, std::vector<Clip>>& rigs, const std::string& out) {
   std::filesystem::create_directories(out);
   for (const std::string& name : order) {
+    // A profile made by `anyrig bvh profile` (a reference frame chosen by hand: CMU's T-pose
+    // rest against the arms-down references of the other human rigs) is kept as it is.
+    {
+      std::ifstream existing(out + "/" + name + ".yaml");
+      std::string first_line;
+      if (std::getline(existing, first_line) &&
+          first_line.find("written by `anyrig bvh profile") != std::string::npos) {
+        std::cout << "kept " << out << "/" << name << ".yaml (" << first_line.substr(2) << ")\n";
+        continue;
+      }
+    }
     const std::vector<Clip>& clips = rigs.at(name);
     const Clip& ref_clip = ReferenceClip(name, clips);
     auto ref = anyrig::ReadBvhFile(data + "/" + ref_clip.file);

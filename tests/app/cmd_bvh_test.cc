@@ -2,6 +2,7 @@
 // failed conversion leaves no file behind.
 #include <dirent.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -77,7 +78,8 @@ TEST_F(CmdBvhTest, HelpOnBvhAndEverySubcommand) {
   for (const std::vector<std::string>& args : {std::vector<std::string>{"bvh", "--help"},
                                                {"bvh", "info", "--help"},
                                                {"bvh", "convert", "--help"},
-                                               {"bvh", "describe", "-h"}}) {
+                                               {"bvh", "describe", "-h"},
+                                               {"bvh", "profile", "--help"}}) {
     const RunResult r = Run(args);
     EXPECT_EQ(r.exit_code, 0) << args[1];
     EXPECT_NE(r.out.find("usage: anyrig bvh"), std::string::npos) << r.out;
@@ -251,6 +253,56 @@ TEST_F(CmdBvhTest, DescribePrintsOrWritesYamlForEveryJoint) {
   const std::string out = dir_ + "/joints.yaml";
   ASSERT_EQ(Run({"bvh", "describe", Rig("spider_walk.bvh"), "-o", out}).exit_code, 0);
   EXPECT_EQ(Slurp(out), r.out);
+}
+
+TEST_F(CmdBvhTest, ProfilePinsAReferenceFrameAndChecksItBeforeWriting) {
+  // CMU's T-pose rest, pinned to a standing frame: the profile keeps the unit and the rule that
+  // matches this naming, and `bvh info` reads the rig with it.
+  const std::string out = dir_ + "/cmu_standing.yaml";
+  const RunResult r =
+      Run({"bvh", "profile", Rig("human_cmu_walk.bvh"), "--reference-frame", "5", "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string yaml = Slurp(out);
+  EXPECT_NE(yaml.find("name: \"cmu\""), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("cm_per_unit: 5.644"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("from: pinned"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("euler_order: ZYX"), std::string::npos) << yaml;  // the file's own order
+  EXPECT_EQ(yaml.find("RightToe\""), std::string::npos) << "the other naming's rule: " << yaml;
+  const RunResult info = Run({"bvh", "info", Rig("human_cmu_walk.bvh"), "--profile", out});
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.out.find("reference pose: pinned: human_cmu_walk.bvh frame 5"), std::string::npos)
+      << info.out;
+
+  // A rig no profile knows: named after the file, with a rule made from its hierarchy.
+  const std::string empty = dir_ + "/no_profiles";
+  ASSERT_EQ(mkdir(empty.c_str(), 0755), 0);
+  const std::string own = dir_ + "/own.yaml";
+  const RunResult fresh = Run({"bvh", "profile", Rig("fox_walk.bvh"), "--profiles", empty,
+                               "--cm-per-unit", "100", "-o", own});
+  rmdir(empty.c_str());
+  ASSERT_EQ(fresh.exit_code, 0) << fresh.err;
+  EXPECT_NE(Slurp(own).find("name: \"fox_walk\""), std::string::npos) << Slurp(own);
+  EXPECT_NE(Slurp(own).find("cm_per_unit: 100"), std::string::npos) << Slurp(own);
+  const RunResult with_own = Run({"bvh", "info", Rig("fox_walk.bvh"), "--profile", own});
+  ASSERT_EQ(with_own.exit_code, 0) << with_own.err;
+  EXPECT_NE(with_own.out.find("rig profile:   fox_walk"), std::string::npos) << with_own.out;
+
+  // Bad requests: nothing written.
+  const std::string never = dir_ + "/never.yaml";
+  const RunResult past =
+      Run({"bvh", "profile", Rig("human_cmu_walk.bvh"), "--reference-frame", "343", "-o", never});
+  EXPECT_EQ(past.exit_code, 1);
+  EXPECT_NE(past.err.find("past the file's 343 frames"), std::string::npos) << past.err;
+  EXPECT_EQ(Run({"bvh", "profile", Rig("fox_walk.bvh"), "--reference-frame", "x", "-o", never})
+                .exit_code,
+            2);
+  EXPECT_EQ(Run({"bvh", "profile", Rig("fox_walk.bvh"), "--cm-per-unit", "-1", "-o", never})
+                .exit_code,
+            2);
+  EXPECT_EQ(Run({"bvh", "profile", Rig("fox_walk.bvh")}).exit_code, 2);  // no -o
+  EXPECT_EQ(Run({"bvh", "profile", dir_ + "/none.bvh", "-o", never}).exit_code, 1);
+  std::ifstream check(never);
+  EXPECT_FALSE(check.good());
 }
 
 TEST_F(CmdBvhTest, ConvertViaFeaturesKeepsTheMotion) {

@@ -22,9 +22,11 @@ const std::vector<RigProfile>& Profiles() {
   return profiles;
 }
 
-// The profile named like the manifest's skeleton, else the best match, else the default.
+// The profile named like the manifest's skeleton where it accepts the rig (CMU's two namings
+// have a profile each), else the best match, else the default; as train/corpus.h chooses.
 RigProfile ProfileFor(const Skeleton& skeleton, const std::string& name = "") {
   const RigProfile* p = name.empty() ? nullptr : FindRigProfileByName(Profiles(), name);
+  if (p != nullptr && !p->Matches(skeleton)) p = nullptr;
   if (p == nullptr) p = FindRigProfile(Profiles(), skeleton);
   return p != nullptr ? *p : DefaultRigProfile();
 }

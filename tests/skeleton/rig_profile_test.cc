@@ -200,7 +200,7 @@ TEST(RigProfileTest, LoadsAFolderAndRejectsDuplicateNames) {
 TEST(RigProfileTest, ShippedProfilesLoad) {
   auto profiles = LoadRigProfiles(std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs");
   ASSERT_TRUE(profiles.ok()) << profiles.status().message();
-  EXPECT_EQ(profiles->size(), 39u);
+  EXPECT_EQ(profiles->size(), 40u);  // every manifest skeleton, CMU with one per naming
 }
 
 }  // namespace
