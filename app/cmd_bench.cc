@@ -71,7 +71,7 @@ const std::vector<OptionSpec>& BenchOptionSpecs() {
       {"--steps", "", "N", "timed steps after one warm-up (default 3)"},
       {"--seed", "", "S", "seed of the weights and the synthetic batch (default 0)"},
       {"--profile", "", "FILE",
-       "also profile N training steps; write the op table (Markdown) to FILE"},
+       "also profile N training steps and N tokenizations; write the op tables (Markdown) to FILE"},
   };
   return specs;
 }
@@ -362,9 +362,37 @@ std::vector<std::pair<Key, OpTotals>> BySelfTime(const std::map<Key, OpTotals>& 
   return rows;
 }
 
-// Runs o.steps more training steps under the LibTorch profiler (CPU ops, input shapes) and
-// writes the Markdown tables to o.profile. `plain` holds the phases of the unprofiled steps.
-anyrig::Status ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& adam,
+// The op tables of a profile: every op by self time, then the top 40 ATen calls by op and
+// input shapes; per `unit` (one of `runs` runs that took `wall` seconds in all).
+std::string OpTables(const std::map<std::string, OpTotals>& by_name,
+                     const std::map<std::pair<std::string, std::string>, OpTotals>& by_shape,
+                     int runs, double wall, const std::string& unit) {
+  std::ostringstream out;
+  const double n = runs;
+  out << "\n| op | calls | self CPU ms (" << runs << " " << unit << "s) | self ms/" << unit
+      << " | % of " << unit << " | inclusive ms/" << unit << " |\n|---|---:|---:|---:|---:|---:|\n";
+  for (const auto& [name, t] : BySelfTime(by_name)) {
+    if (t.self_ns < 1000 * runs) break;  // under 1 us per run
+    out << "| `" << name << "` | " << t.calls << " | " << Fixed(t.self_ns / 1e6, 2) << " | "
+        << Fixed(t.self_ns / 1e6 / n, 2) << " | " << Fixed(100.0 * t.self_ns / 1e9 / wall, 1)
+        << " | " << Fixed(t.inclusive_ns / 1e6 / n, 2) << " |\n";
+  }
+  out << "\nTop 40 ATen calls by op and input shapes:\n\n"
+         "| op | input shapes | calls/" << unit << " | self ms/" << unit << " | % of " << unit
+      << " |\n|---|---|---:|---:|---:|\n";
+  int shown = 0;
+  for (const auto& [key, t] : BySelfTime(by_shape)) {
+    if (++shown > 40) break;
+    out << "| `" << key.first << "` | " << key.second << " | " << Fixed(t.calls / n, 1) << " | "
+        << Fixed(t.self_ns / 1e6 / n, 2) << " | " << Fixed(100.0 * t.self_ns / 1e9 / wall, 1)
+        << " |\n";
+  }
+  return out.str();
+}
+
+// Runs o.steps more training steps under the LibTorch profiler (CPU ops, input shapes); the
+// Markdown tables. `plain` holds the phases of the unprofiled steps.
+std::string ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& adam,
                                  const SyntheticBatch& batch, const BenchOptions& o,
                                  int64_t first_step, const StepPhases& plain) {
   namespace prof = torch::autograd::profiler;
@@ -416,26 +444,37 @@ anyrig::Status ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam
     out << "| " << label << " | " << Fixed(1e3 * v.first / n, 1) << " | "
         << Fixed(1e3 * v.second / n, 1) << " |\n";
   }
-  out << "\n| op | calls | self CPU ms (" << o.steps
-      << " steps) | self ms/step | % of step | "
-         "inclusive ms/step |\n|---|---:|---:|---:|---:|---:|\n";
-  for (const auto& [name, t] : BySelfTime(by_name)) {
-    if (t.self_ns < 1000 * o.steps) break;  // under 1 us per step
-    out << "| `" << name << "` | " << t.calls << " | " << Fixed(t.self_ns / 1e6, 2) << " | "
-        << Fixed(t.self_ns / 1e6 / n, 2) << " | " << Fixed(100.0 * t.self_ns / 1e9 / wall, 1)
-        << " | " << Fixed(t.inclusive_ns / 1e6 / n, 2) << " |\n";
-  }
-  out << "\nTop 40 ATen calls by op and input shapes:\n\n"
-         "| op | input shapes | calls/step | self ms/step | % of step |\n"
-         "|---|---|---:|---:|---:|\n";
-  int shown = 0;
-  for (const auto& [key, t] : BySelfTime(by_shape)) {
-    if (++shown > 40) break;
-    out << "| `" << key.first << "` | " << key.second << " | " << Fixed(t.calls / n, 1) << " | "
-        << Fixed(t.self_ns / 1e6 / n, 2) << " | " << Fixed(100.0 * t.self_ns / 1e9 / wall, 1)
-        << " |\n";
-  }
-  return anyrig::WriteFileAtomically(o.profile, out.str());
+  out << OpTables(by_name, by_shape, o.steps, wall, "step");
+  return out.str();
+}
+
+// Runs o.steps tokenizations (encoder + quantizer, as TokenizeStep) under the profiler; the
+// Markdown tables. `plain_seconds` is the unprofiled time of one.
+std::string ProfileTokenizeSteps(tok::TokenizerModel& model, const torch::Tensor& input,
+                                 const tok::RigTensors& rig, const BenchOptions& o,
+                                 double plain_seconds) {
+  namespace prof = torch::autograd::profiler;
+  namespace impl = torch::profiler::impl;
+  const impl::ProfilerConfig config(impl::ProfilerState::KINETO, /*report_input_shapes=*/true);
+  const std::set<impl::ActivityType> activities = {impl::ActivityType::CPU};
+  prof::prepareProfiler(config, activities);
+  prof::enableProfiler(config, activities);
+  const auto start = Clock::now();
+  for (int i = 0; i < o.steps; ++i) TokenizeStep(model, input, rig);
+  const double wall = Seconds(start, Clock::now());
+  const std::unique_ptr<prof::ProfilerResult> result = prof::disableProfiler();
+  std::map<std::string, OpTotals> by_name;
+  std::map<std::pair<std::string, std::string>, OpTotals> by_shape;
+  Accumulate(result->events(), &by_name, &by_shape);
+  int64_t recorded_ns = 0;
+  for (const auto& [name, t] : by_name) recorded_ns += t.self_ns;
+  std::ostringstream out;
+  out << "Profile of " << o.steps << " tokenizations of the same batch (encoder + quantizer, "
+      << "no autograd). Profiled " << Fixed(1e3 * wall / o.steps, 1) << " ms each (unprofiled "
+      << Fixed(1e3 * plain_seconds, 1) << " ms); ops cover "
+      << Fixed(100.0 * recorded_ns / 1e9 / wall, 1) << "% of it.\n";
+  out << OpTables(by_name, by_shape, o.steps, wall, "tokenization");
+  return out.str();
 }
 
 // ---- The command. ----
@@ -479,8 +518,12 @@ int RunBenchTokenizer(const BenchOptions& o) {
   const double tokenize_seconds = Seconds(t0, Clock::now());
 
   if (!o.profile.empty()) {
+    const std::string tokenize_tables =
+        ProfileTokenizeSteps(model, input, batch.rig, o, tokenize_seconds / o.steps);
     model.network->train();
-    const anyrig::Status s = ProfileTrainSteps(model, adam, batch, o, 1 + o.steps, phases);
+    const std::string train_tables = ProfileTrainSteps(model, adam, batch, o, 1 + o.steps, phases);
+    const anyrig::Status s = anyrig::WriteFileAtomically(
+        o.profile, train_tables + "\n### Tokenization\n\n" + tokenize_tables);
     if (!s.ok()) {
       std::cerr << "anyrig bench tokenizer: " << s.message() << "\n";
       return kExitInput;

@@ -1,7 +1,10 @@
 #include "tokenizer/network.h"
 
+#include <ATen/Parallel.h>
+
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "skeleton/features.h"
 
@@ -13,6 +16,27 @@ namespace {
 
 nn::Sequential Mlp(int in, int hidden, int out) {
   return nn::Sequential(nn::Linear(in, hidden), nn::GELU(), nn::Linear(hidden, out));
+}
+
+// x W^T + b over the last dimension with the bias added inside the GEMM (addmm). LibTorch's
+// Linear does that only for 2-D input; on [B, T, J, d] activations it runs a GEMM and then a
+// separate pass over the output for the bias.
+torch::Tensor Affine(const nn::LinearImpl& linear, const torch::Tensor& x) {
+  if (!linear.bias.defined()) return torch::matmul(x, linear.weight.t());
+  if (x.dim() == 2) return torch::addmm(linear.bias, x, linear.weight.t());
+  std::vector<int64_t> sizes = x.sizes().vec();
+  const torch::Tensor y =
+      torch::addmm(linear.bias, x.reshape({-1, sizes.back()}), linear.weight.t());
+  sizes.back() = y.size(1);
+  return y.view(sizes);
+}
+
+torch::Tensor Affine(const nn::Linear& linear, const torch::Tensor& x) { return Affine(*linear, x); }
+
+// The Linear, GELU, Linear of Mlp(), through Affine.
+torch::Tensor MlpForward(const nn::Sequential& mlp, const torch::Tensor& x) {
+  const torch::Tensor hidden = torch::gelu(Affine(*mlp->ptr(0)->as<nn::LinearImpl>(), x));
+  return Affine(*mlp->ptr(2)->as<nn::LinearImpl>(), hidden);
 }
 
 // [J, C] -> [J, C * 2 * freqs]: sin and cos of each coordinate at 2^k * pi.
@@ -52,14 +76,32 @@ torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x) {
     }
     return torch::cat(parts);
   }
+  const double scale = 1.0 / std::sqrt(static_cast<double>(dh));
+  const torch::Tensor projected = Affine(in_proj_, x).view({N, L, 3, heads_, dh});
+  if (!at::GradMode::is_enabled()) {
+    // Inference: each head's q, k and v are strided views of the projection (no copies), and
+    // the heads run in parallel: LibTorch's CPU bmm loops over its batch of small matrices on
+    // one thread. (Not baddbmm with beta 0 for the scale: its small-matrix CPU kernel then
+    // multiplies an uninitialised result by 0, which gives NaN where that memory held one.)
+    const torch::Tensor out = torch::empty({N, L, d}, x.options());
+    at::parallel_for(0, heads_, 1, [&](int64_t first, int64_t last) {
+      for (int64_t h = first; h < last; ++h) {
+        const torch::Tensor q = projected.select(2, 0).select(2, h);  // [N, L, dh]
+        const torch::Tensor k = projected.select(2, 1).select(2, h);
+        const torch::Tensor v = projected.select(2, 2).select(2, h);
+        const torch::Tensor scores = torch::bmm(q, k.transpose(1, 2)).mul_(scale).softmax(-1);
+        out.narrow(2, h * dh, dh).copy_(torch::bmm(scores, v));
+      }
+    });
+    return Affine(out_proj_, out);
+  }
   // [N, L, 3, H, dh] -> 3 x [N, H, L, dh]
   // unbind, not three selects: backward then writes one gradient instead of three full ones
-  const std::vector<torch::Tensor> qkv =
-      in_proj_(x).view({N, L, 3, heads_, dh}).permute({2, 0, 3, 1, 4}).unbind(0);
-  const torch::Tensor q = qkv[0] * (1.0 / std::sqrt(static_cast<double>(dh)));
+  const std::vector<torch::Tensor> qkv = projected.permute({2, 0, 3, 1, 4}).unbind(0);
+  const torch::Tensor q = qkv[0] * scale;
   const torch::Tensor scores = torch::matmul(q, qkv[1].transpose(-2, -1)).softmax(-1);
   const torch::Tensor out = torch::matmul(scores, qkv[2]);  // [N, H, L, dh]
-  return out_proj_(out.transpose(1, 2).reshape({N, L, d}));
+  return Affine(out_proj_, out.transpose(1, 2).reshape({N, L, d}));
 }
 
 ModulationImpl::ModulationImpl(const ModelConfig& c) : config_(c) {
@@ -73,18 +115,18 @@ ModulationImpl::ModulationImpl(const ModelConfig& c) : config_(c) {
 }
 
 torch::Tensor ModulationImpl::forward(const torch::Tensor& zm, const RigTensors& rig) {
-  const torch::Tensor zs = phi_s_->forward(Sinusoid(rig.static_input, config_.sinusoid_freqs));
-  const torch::Tensor c = phi_c_->forward(
-      config_.text ? torch::cat({zs, phi_t_(rig.text)}, -1) : zs);  // [J, d]
+  const torch::Tensor zs = MlpForward(phi_s_, Sinusoid(rig.static_input, config_.sinusoid_freqs));
+  const torch::Tensor c = MlpForward(
+      phi_c_, config_.text ? torch::cat({zs, Affine(phi_t_, rig.text)}, -1) : zs);  // [J, d]
   const int64_t J = rig.num_joints;
   const auto full = [&](const torch::Tensor& t) {
     return t.size(2) == J ? t : t.expand({t.size(0), t.size(1), J, t.size(3)});
   };
   if (!config_.modulation) return full(zm) + c;  // ablation: the condition is only added
-  const torch::Tensor gb = psi_(c);
+  const torch::Tensor gb = Affine(psi_, c);
   const torch::Tensor gamma = gb.narrow(-1, 0, config_.width), beta = gb.narrow(-1, config_.width, config_.width);
   const torch::Tensor x = norm_(zm) * (1 + gamma) + beta;  // broadcasts [B,T,1|J,d] with [J,d]
-  return zm + torch::sigmoid(gate_(c)) * x;
+  return zm + torch::sigmoid(Affine(gate_, c)) * x;
 }
 
 InterleavedBlockImpl::InterleavedBlockImpl(const ModelConfig& c) : config_(c) {
@@ -104,28 +146,39 @@ InterleavedBlockImpl::InterleavedBlockImpl(const ModelConfig& c) : config_(c) {
 torch::Tensor InterleavedBlockImpl::forward(const torch::Tensor& h_in, const RigTensors& rig,
                                             const torch::Tensor& positions) {
   const int64_t B = h_in.size(0), T = h_in.size(1), J = h_in.size(2), d = h_in.size(3);
+  // Residual sums. Without autograd they go in place into a tensor this block made (one
+  // allocation and pass fewer each); with it, h must stay as it is for the LayerNorm backward.
+  const bool in_place = !at::GradMode::is_enabled();
   torch::Tensor h = h_in;
+  const auto add = [&](const torch::Tensor& r) {
+    if (in_place && !h.is_same(h_in)) {
+      h.add_(r);
+    } else {
+      h = h + r;
+    }
+  };
   const torch::Tensor x = norm_[0](h);
   if (config_.gnn && rig.edge_source.numel() > 0) {
     // GINE: messages relu(x_src + W e) summed at each target, then MLP((1 + eps) x + sum).
-    const torch::Tensor message =
-        torch::relu(x.index_select(2, rig.edge_source) + edge_(rig.edge_features));  // [B,T,E,d]
+    const torch::Tensor message = torch::relu(x.index_select(2, rig.edge_source) +
+                                              Affine(edge_, rig.edge_features));  // [B,T,E,d]
     const torch::Tensor sum = torch::zeros_like(x).index_add_(2, rig.edge_target, message);
-    h = h + gine_mlp_->forward((1 + eps_) * x + sum);
+    add(MlpForward(gine_mlp_, (1 + eps_) * x + sum));
   } else if (config_.gnn) {
-    h = h + gine_mlp_->forward((1 + eps_) * x);
+    add(MlpForward(gine_mlp_, (1 + eps_) * x));
   }
   if (config_.spatial_transformer) {
-    h = h + spatial_attention_(x.reshape({B * T, J, d})).view({B, T, J, d});
+    add(spatial_attention_(x.reshape({B * T, J, d})).view({B, T, J, d}));
   }
-  h = h + spatial_mlp_->forward(norm_[1](h));
+  add(MlpForward(spatial_mlp_, norm_[1](h)));
   if (config_.temporal_transformer) {
     const torch::Tensor xt = (norm_[2](h) + positions.narrow(0, 0, T).unsqueeze(1))
                                  .permute({0, 2, 1, 3})
                                  .reshape({B * J, T, d});
-    h = h + temporal_attention_(xt).view({B, J, T, d}).permute({0, 2, 1, 3});
+    add(temporal_attention_(xt).view({B, J, T, d}).permute({0, 2, 1, 3}));
   }
-  return h + temporal_mlp_->forward(norm_[3](h));
+  add(MlpForward(temporal_mlp_, norm_[3](h)));
+  return h;
 }
 
 SataNetworkImpl::SataNetworkImpl(const TokenizerConfig& config) : config_(config) {
@@ -170,16 +223,16 @@ EncodeResult SataNetworkImpl::Encode(const torch::Tensor& features, const RigTen
   TORCH_CHECK(T % config_.bottleneck.downsample == 0 && T <= config_.model.max_frames,
               "Encode: ", T, " frames; need a multiple of ", config_.bottleneck.downsample,
               " up to ", config_.model.max_frames);
-  torch::Tensor h = encoder_modulation_(encoder_input_->forward(features), rig);
+  torch::Tensor h = encoder_modulation_(MlpForward(encoder_input_, features), rig);
   for (const auto& block : *encoder_blocks_) {
     h = block->as<InterleavedBlock>()->forward(h, rig, positions_);
   }
   // Spatial max-pool: one vector per frame, whatever the rig.
-  torch::Tensor z = to_latent_(std::get<0>(h.max(2)));  // [B, T, L]
+  torch::Tensor z = Affine(to_latent_, std::get<0>(h.max(2)));  // [B, T, L]
   if (!down_->is_empty()) z = down_->forward(z.transpose(1, 2)).transpose(1, 2);
   EncodeResult result;
   if (config_.bottleneck.kind == "vae") {
-    const torch::Tensor stats = vae_head_(z);
+    const torch::Tensor stats = Affine(vae_head_, z);
     result.latent = stats.narrow(-1, 0, latent_width_);
     result.logvar = stats.narrow(-1, latent_width_, latent_width_);
   } else {
@@ -196,11 +249,11 @@ torch::Tensor SataNetworkImpl::Decode(const torch::Tensor& latent, const RigTens
   const int64_t T = z.size(1);
   TORCH_CHECK(T <= config_.model.max_frames, "Decode: ", T, " frames > max_frames");
   // The projection is the same for every joint, so it runs once per frame, then broadcasts.
-  torch::Tensor h = decoder_modulation_(decoder_input_->forward(z).unsqueeze(2), rig);
+  torch::Tensor h = decoder_modulation_(MlpForward(decoder_input_, z).unsqueeze(2), rig);
   for (const auto& block : *decoder_blocks_) {
     h = block->as<InterleavedBlock>()->forward(h, rig, positions_);
   }
-  return head_->forward(h);  // [B, T, J, 14]
+  return MlpForward(head_, h);  // [B, T, J, 14]
 }
 
 double ForwardFlopsPerWindow(const TokenizerConfig& config, int frames, int joints) {

@@ -41,8 +41,9 @@ QuantizeResult ResidualQuantizerImpl::forward(const torch::Tensor& z, int active
     {
       torch::NoGradGuard no_grad;
       const torch::Tensor r = residual.detach();
+      // |c|^2 - 2 r.c, the squared distance less |r|^2 (the same for every code), in one GEMM
       const torch::Tensor distance =
-          book.pow(2).sum(-1).unsqueeze(0) - 2.0 * torch::matmul(r, book.t());  // [N, K]
+          torch::addmm(book.pow(2).sum(-1).unsqueeze(0), r, book.t(), 1.0, -2.0);  // [N, K]
       ids = distance.argmin(-1);
       if (collect) {
         result.statistics.counts[l].index_add_(0, ids, torch::ones({N}));

@@ -104,6 +104,33 @@ TEST(NetworkTest, AnyWindowLengthUpToMaxFrames) {
   EXPECT_THROW(net->Decode(torch::randn({1, 4, 15}), rig), c10::Error);
 }
 
+// Without autograd the network takes faster paths (per-head strided attention on both
+// threads, residual sums in place); they compute the same function as the autograd path.
+TEST(NetworkTest, InferencePathsEqualTheAutogradPath) {
+  SataNetwork net = MakeNetwork(TinyConfig());
+  const RigTensors rig = SyntheticRigTensors(SyntheticSkeleton(22, RigShape::kTree), 512);
+  const torch::Tensor x = RandomFeatures(2, 16, 22);
+  const torch::Tensor with_grad = net->Encode(x, rig).latent;
+  ASSERT_TRUE(with_grad.requires_grad());
+  const torch::Tensor decoded_with_grad = net->Decode(with_grad, rig);
+  const int threads = torch::get_num_threads();
+  for (int t : {1, 2}) {
+    torch::set_num_threads(t);
+    torch::NoGradGuard no_grad;
+    const torch::Tensor latent = net->Encode(x, rig).latent;
+    EXPECT_TRUE(torch::allclose(latent, with_grad.detach(), 1e-5, 1e-5)) << t << " threads";
+    EXPECT_TRUE(torch::allclose(net->Decode(latent, rig), decoded_with_grad.detach(), 1e-5, 1e-5))
+        << t << " threads";
+    EXPECT_TRUE(torch::allclose(x, RandomFeatures(2, 16, 22))) << "the input was written to";
+  }
+  torch::set_num_threads(threads);
+  SelfAttention attention(16, 4);
+  const torch::Tensor y = torch::randn({5, 7, 16});
+  const torch::Tensor reference = attention->forward(y).detach();
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(torch::allclose(attention->forward(y), reference, 1e-5, 1e-6));
+}
+
 TEST(NetworkTest, WindowsOfABatchDoNotInteract) {
   torch::NoGradGuard no_grad;
   SataNetwork net = MakeNetwork(TinyConfig());
