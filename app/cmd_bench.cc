@@ -390,17 +390,23 @@ std::string OpTables(const std::map<std::string, OpTotals>& by_name,
   return out.str();
 }
 
-// Runs o.steps more training steps under the LibTorch profiler (CPU ops, input shapes); the
-// Markdown tables. `plain` holds the phases of the unprofiled steps.
-std::string ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& adam,
-                                 const SyntheticBatch& batch, const BenchOptions& o,
-                                 int64_t first_step, const StepPhases& plain) {
+// Starts the LibTorch profiler on CPU ops with their input shapes (disableProfiler ends it).
+void StartProfiler() {
   namespace prof = torch::autograd::profiler;
   namespace impl = torch::profiler::impl;
   const impl::ProfilerConfig config(impl::ProfilerState::KINETO, /*report_input_shapes=*/true);
   const std::set<impl::ActivityType> activities = {impl::ActivityType::CPU};
   prof::prepareProfiler(config, activities);
   prof::enableProfiler(config, activities);
+}
+
+// Runs o.steps more training steps under the LibTorch profiler (CPU ops, input shapes); the
+// Markdown tables. `plain` holds the phases of the unprofiled steps.
+std::string ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& adam,
+                              const SyntheticBatch& batch, const BenchOptions& o,
+                              int64_t first_step, const StepPhases& plain) {
+  namespace prof = torch::autograd::profiler;
+  StartProfiler();
   StepPhases phases;
   const int64_t faults_before = MinorFaults();
   const auto start = Clock::now();
@@ -454,11 +460,7 @@ std::string ProfileTokenizeSteps(tok::TokenizerModel& model, const torch::Tensor
                                  const tok::RigTensors& rig, const BenchOptions& o,
                                  double plain_seconds) {
   namespace prof = torch::autograd::profiler;
-  namespace impl = torch::profiler::impl;
-  const impl::ProfilerConfig config(impl::ProfilerState::KINETO, /*report_input_shapes=*/true);
-  const std::set<impl::ActivityType> activities = {impl::ActivityType::CPU};
-  prof::prepareProfiler(config, activities);
-  prof::enableProfiler(config, activities);
+  StartProfiler();
   const auto start = Clock::now();
   for (int i = 0; i < o.steps; ++i) TokenizeStep(model, input, rig);
   const double wall = Seconds(start, Clock::now());
