@@ -390,7 +390,7 @@ std::string OpTables(const std::map<std::string, OpTotals>& by_name,
   return out.str();
 }
 
-// Starts the LibTorch profiler on CPU ops with their input shapes (disableProfiler ends it).
+// Starts the LibTorch profiler on CPU ops with their input shapes (StopProfiler ends it).
 void StartProfiler() {
   namespace prof = torch::autograd::profiler;
   namespace impl = torch::profiler::impl;
@@ -400,12 +400,27 @@ void StartProfiler() {
   prof::enableProfiler(config, activities);
 }
 
+// What a profile recorded: self and inclusive time by op, and by op and input shapes.
+struct ProfileTotals {
+  std::map<std::string, OpTotals> by_name;
+  std::map<std::pair<std::string, std::string>, OpTotals> by_shape;
+  int64_t recorded_ns = 0;  // self time of every op, summed
+};
+
+ProfileTotals StopProfiler() {
+  const std::unique_ptr<torch::autograd::profiler::ProfilerResult> result =
+      torch::autograd::profiler::disableProfiler();
+  ProfileTotals totals;
+  Accumulate(result->events(), &totals.by_name, &totals.by_shape);
+  for (const auto& [name, t] : totals.by_name) totals.recorded_ns += t.self_ns;
+  return totals;
+}
+
 // Runs o.steps more training steps under the LibTorch profiler (CPU ops, input shapes); the
 // Markdown tables. `plain` holds the phases of the unprofiled steps.
 std::string ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& adam,
                               const SyntheticBatch& batch, const BenchOptions& o,
                               int64_t first_step, const StepPhases& plain) {
-  namespace prof = torch::autograd::profiler;
   StartProfiler();
   StepPhases phases;
   const int64_t faults_before = MinorFaults();
@@ -413,13 +428,7 @@ std::string ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& a
   for (int i = 0; i < o.steps; ++i) TrainStep(model, adam, batch, first_step + i, &phases);
   const double wall = Seconds(start, Clock::now());
   const int64_t faults = MinorFaults() - faults_before;
-  const std::unique_ptr<prof::ProfilerResult> result = prof::disableProfiler();
-
-  std::map<std::string, OpTotals> by_name;
-  std::map<std::pair<std::string, std::string>, OpTotals> by_shape;
-  Accumulate(result->events(), &by_name, &by_shape);
-  int64_t recorded_ns = 0;
-  for (const auto& [name, t] : by_name) recorded_ns += t.self_ns;
+  const ProfileTotals totals = StopProfiler();
 
   std::ostringstream out;  // written whole at the end (WriteFileAtomically)
   const double n = o.steps, wall_ms = 1e3 * wall / n;
@@ -429,7 +438,7 @@ std::string ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& a
       << ", width " << model.config().model.width << ").\n"
       << "Profiled step " << Fixed(wall_ms, 1) << " ms (unprofiled "
       << Fixed(1e3 * plain.total() / n, 1) << " ms); ops cover "
-      << Fixed(100.0 * recorded_ns / 1e9 / wall, 1) << "% of it; "
+      << Fixed(100.0 * totals.recorded_ns / 1e9 / wall, 1) << "% of it; "
       << Fixed(static_cast<double>(faults) / n, 0)
       << " minor page faults per step. Self time = the op's time minus that of the ops it "
          "called (wall time on the calling thread, intra-op worker threads included); rows "
@@ -450,7 +459,7 @@ std::string ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& a
     out << "| " << label << " | " << Fixed(1e3 * v.first / n, 1) << " | "
         << Fixed(1e3 * v.second / n, 1) << " |\n";
   }
-  out << OpTables(by_name, by_shape, o.steps, wall, "step");
+  out << OpTables(totals.by_name, totals.by_shape, o.steps, wall, "step");
   return out.str();
 }
 
@@ -459,23 +468,17 @@ std::string ProfileTrainSteps(tok::TokenizerModel& model, anyrig::train::Adam& a
 std::string ProfileTokenizeSteps(tok::TokenizerModel& model, const torch::Tensor& input,
                                  const tok::RigTensors& rig, const BenchOptions& o,
                                  double plain_seconds) {
-  namespace prof = torch::autograd::profiler;
   StartProfiler();
   const auto start = Clock::now();
   for (int i = 0; i < o.steps; ++i) TokenizeStep(model, input, rig);
   const double wall = Seconds(start, Clock::now());
-  const std::unique_ptr<prof::ProfilerResult> result = prof::disableProfiler();
-  std::map<std::string, OpTotals> by_name;
-  std::map<std::pair<std::string, std::string>, OpTotals> by_shape;
-  Accumulate(result->events(), &by_name, &by_shape);
-  int64_t recorded_ns = 0;
-  for (const auto& [name, t] : by_name) recorded_ns += t.self_ns;
+  const ProfileTotals totals = StopProfiler();
   std::ostringstream out;
   out << "Profile of " << o.steps << " tokenizations of the same batch (encoder + quantizer, "
       << "no autograd). Profiled " << Fixed(1e3 * wall / o.steps, 1) << " ms each (unprofiled "
       << Fixed(1e3 * plain_seconds, 1) << " ms); ops cover "
-      << Fixed(100.0 * recorded_ns / 1e9 / wall, 1) << "% of it.\n";
-  out << OpTables(by_name, by_shape, o.steps, wall, "tokenization");
+      << Fixed(100.0 * totals.recorded_ns / 1e9 / wall, 1) << "% of it.\n";
+  out << OpTables(totals.by_name, totals.by_shape, o.steps, wall, "tokenization");
   return out.str();
 }
 
