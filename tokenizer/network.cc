@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "skeleton/features.h"
+#include "tokenizer/attention_kernel.h"
 
 namespace anyrig::tokenizer {
 
@@ -78,8 +79,11 @@ torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x) {
   }
   const double scale = 1.0 / std::sqrt(static_cast<double>(dh));
   const torch::Tensor projected = Affine(in_proj_, x).view({N, L, 3, heads_, dh});
+  if (FusedAttentionAvailable() && FusedAttentionFits(projected)) {
+    return Affine(out_proj_, FusedSelfAttention(projected, scale));
+  }
   if (!at::GradMode::is_enabled()) {
-    // Inference: each head's q, k and v are strided views of the projection (no copies), and
+    // Inference without the fused kernel: each head's q, k and v are strided views of the projection (no copies), and
     // the heads run in parallel: LibTorch's CPU bmm loops over its batch of small matrices on
     // one thread. (Not baddbmm with beta 0 for the scale: its small-matrix CPU kernel then
     // multiplies an uninitialised result by 0, which gives NaN where that memory held one.)
