@@ -32,6 +32,7 @@
 #include "skeleton/feature_stats.h"
 #include "skeleton/features.h"
 #include "text/sentence_encoder.h"
+#include "tokenizer/attention_kernel.h"
 #include "tokenizer/config.h"
 #include "tokenizer/model.h"
 #include "tokenizer/network.h"
@@ -544,6 +545,7 @@ int RunBenchTokenizer(const BenchOptions& o) {
   const double n = o.steps;
   std::cout << "{\"impl\": \"anyrig-cpp\", \"torch\": \"" << TORCH_VERSION << "\", \"config\": \""
             << config->name << "\", \"threads\": " << at::get_num_threads()
+            << ", \"fused_attention\": " << (tok::FusedAttentionAvailable() ? "true" : "false")
             << ", \"width\": " << config->model.width << ", \"batch\": " << o.batch
             << ", \"frames\": " << o.frames << ", \"joints\": " << o.joints
             << ", \"steps\": " << o.steps << ", \"params\": " << model.ParameterCount()

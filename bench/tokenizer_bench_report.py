@@ -3,8 +3,9 @@
 
     tokenizer_bench_report.py RUNS.jsonl GEMM.txt PROFILE.md META.json OUT.md
 
-RUNS.jsonl holds one JSON line per run: the C++ bench ("impl": "anyrig-cpp") and the Python
-peer ("peer": "python-pytorch"), each tagged by the script with "repeat". The ratio per width
+RUNS.jsonl holds one JSON line per run: the C++ bench ("impl": "anyrig-cpp", and
+"anyrig-cpp-bmm" for the runs without the fused attention kernel) and the Python peer
+("peer": "python-pytorch"), each tagged by the script with "repeat". The ratio per width
 is anyrig's median over the repeats divided by the peer's median.
 """
 import json
@@ -14,6 +15,11 @@ import sys
 
 def impl_of(run):
     return run.get("impl") or run.get("peer") or "?"
+
+
+def median_of(runs, width, impl, key):
+    values = [r[key] for r in runs if r["width"] == width and impl_of(r) == impl]
+    return statistics.median(values) if values else float("nan")
 
 
 def fmt(v):
@@ -70,12 +76,18 @@ def main():
     out += ["", "Ratio anyrig / peer (median over the repeats; above 1 means anyrig is faster):",
             "", "| width | train_windows_per_s | tokenize_frames_per_s |", "|---:|---:|---:|"]
     for w in widths:
-        def median(impl, key):
-            values = [r[key] for r in runs if r["width"] == w and impl_of(r) == impl]
-            return statistics.median(values) if values else float("nan")
-        row = [median("anyrig-cpp", k) / median("python-pytorch", k)
+        row = [median_of(runs, w, "anyrig-cpp", k) / median_of(runs, w, "python-pytorch", k)
                for k in ("train_windows_per_s", "tokenize_frames_per_s")]
         out.append(f"| {w} | {row[0]:.2f} | {row[1]:.2f} |")
+    if any(impl_of(r) == "anyrig-cpp-bmm" for r in runs):
+        out += ["", "anyrig's fused AVX2 attention kernel (tokenizer/attention_kernel.h) against "
+                "LibTorch's bmm attention (`anyrig-cpp-bmm`, ANYRIG_FUSED_ATTENTION=0), median "
+                "over the repeats:", "",
+                "| width | train_windows_per_s | tokenize_frames_per_s |", "|---:|---:|---:|"]
+        for w in widths:
+            row = [median_of(runs, w, "anyrig-cpp", k) / median_of(runs, w, "anyrig-cpp-bmm", k)
+                   for k in ("train_windows_per_s", "tokenize_frames_per_s")]
+            out.append(f"| {w} | {row[0]:.2f} | {row[1]:.2f} |")
     out += ["", "Every JSON line, in run order:", "", "```"]
     out += [json.dumps(r) for r in runs]
     out += ["```", "", "## LibTorch float GEMM on this machine (`build/bench/bench_gemm_torch`)",

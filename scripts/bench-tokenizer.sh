@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Tokenizer benchmark: anyrig's C++ training step and tokenization (`anyrig bench tokenizer`)
 # beside the Python peer (../shared/bench/peer_sata.py) on the same batch shape, in one run,
-# alternating the two; writes results/tokenizer_bench.md with both JSON results, the ratios,
+# alternating the two (and anyrig once more with ANYRIG_FUSED_ATTENTION=0, LibTorch's bmm
+# attention, for the kernel's own effect); writes results/tokenizer_bench.md with the JSON results, the ratios,
 # the GEMM rate of the machine and a profile of the C++ step.
 #
 #   bash scripts/bench-tokenizer.sh                 # widths 64 and 128, 2 repeats, 5 steps
@@ -63,6 +64,9 @@ for width in $WIDTHS; do
       sed "s/}\$/, \"repeat\": $repeat}/" >> "$RUNS"
     /usr/bin/python3 "$PEER" --width "$width" "${SHAPE[@]}" |
       sed "s/}\$/, \"repeat\": $repeat}/" >> "$RUNS"
+    # the same C++ bench with LibTorch's bmm attention instead of the fused AVX2 kernel
+    ANYRIG_FUSED_ATTENTION=0 "$BUILD/app/anyrig" bench tokenizer --config "$config" "${SHAPE[@]}" |
+      sed "s/\"anyrig-cpp\"/\"anyrig-cpp-bmm\"/; s/}\$/, \"repeat\": $repeat}/" >> "$RUNS"
   done
 done
 "$BUILD/bench/bench_gemm_torch" > "$WORK/gemm.txt"
