@@ -55,10 +55,20 @@ Result<PreparedRig> MotionCodec::PrepareRig(const std::string& bvh_path) const {
   return PrepareRig(bvh->skeleton, bvh->motion, bvh_path, DescriptionOverridesFor(bvh_path));
 }
 
+RigProfile MotionCodec::ProfileFor(const Skeleton& skeleton) const {
+  return ChooseRigProfile(profiles_, skeleton);
+}
+
 Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Motion& motion,
                                             const std::string& name,
                                             const std::string& descriptions_yaml) const {
-  const RigProfile profile = ChooseRigProfile(profiles_, skeleton);
+  return PrepareRig(skeleton, motion, name, descriptions_yaml, ProfileFor(skeleton));
+}
+
+Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Motion& motion,
+                                            const std::string& name,
+                                            const std::string& descriptions_yaml,
+                                            const RigProfile& profile) const {
   auto canonical = MakeCanonicalRig(skeleton, motion, profile);
   if (!canonical.ok()) return canonical.status().WithPrefix(name + ": canonical form");
   PreparedRig out;
@@ -142,7 +152,29 @@ std::vector<std::pair<int, int>> MotionCodec::Windows(int frames) const {
   return out;
 }
 
+int MotionCodec::WindowsPerBatch(int joints) const {
+  // about 8 windows of a 24-joint rig per batch; a rig of 200 joints or more goes one window
+  // at a time, as memory then needs
+  constexpr int64_t kJointFramesPerBatch = 8 * 64 * 24;
+  const int64_t window_joint_frames =
+      std::max<int64_t>(1, static_cast<int64_t>(joints) * model_->config().data.window);
+  return static_cast<int>(std::clamp<int64_t>(kJointFramesPerBatch / window_joint_frames, 1, 8));
+}
+
 namespace {
+// Windows first .. first + count of input [1, Tp, J, C] as one batch [count, len, J, C] (all
+// windows of a clip have the same length when there are several).
+torch::Tensor StackWindows(const torch::Tensor& input,
+                           const std::vector<std::pair<int, int>>& windows, size_t first,
+                           size_t count) {
+  if (count == 1) return input.narrow(1, windows[first].first, windows[first].second);
+  std::vector<torch::Tensor> parts;
+  for (size_t k = first; k < first + count; ++k) {
+    parts.push_back(input[0].narrow(0, windows[k].first, windows[k].second));
+  }
+  return torch::stack(parts);
+}
+
 torch::Tensor FeatureTensor(const DynamicFeatures& f) {
   std::vector<float> values(f.values.begin(), f.values.end());
   return torch::tensor(values).view({f.num_frames, f.num_joints, kDynamicFeatureDim});
@@ -210,21 +242,26 @@ Result<torch::Tensor> MotionCodec::TokenizeFeatures(const torch::Tensor& feature
   const auto windows = Windows(frames);
   const int Q = model_->config().bottleneck.layers;
   torch::Tensor tokens = torch::zeros({frames / ds, Q}, torch::kInt);
-  for (size_t k = 0; k < windows.size(); ++k) {
-    const auto [s, len] = windows[k];
-    const auto mid = [&](size_t a) {  // ownership boundary between windows a and a + 1
-      const int m = (windows[a + 1].first + windows[a].first + windows[a].second) / 2;
-      return m / ds * ds;
-    };
-    const int own_start = k == 0 ? 0 : mid(k - 1);
-    const int own_end = k + 1 == windows.size() ? frames : mid(k);
+  const auto mid = [&](size_t a) {  // ownership boundary between windows a and a + 1
+    const int m = (windows[a + 1].first + windows[a].first + windows[a].second) / 2;
+    return m / ds * ds;
+  };
+  const size_t per_batch = WindowsPerBatch(rig.num_joints);
+  for (size_t first = 0; first < windows.size(); first += per_batch) {
+    const size_t count = std::min(per_batch, windows.size() - first);
     tokenizer::EncodeResult enc =
-        model_->network->Encode(input.narrow(1, s, len), rig);
+        model_->network->Encode(StackWindows(input, windows, first, count), rig);
     const int64_t n = enc.latent.size(1);
-    auto q = model_->network->quantizer()->forward(enc.latent.reshape({n, -1}), Q, false);
-    const torch::Tensor ids = q.ids.to(torch::kInt);  // [n, Q]
-    const int a = (own_start - s) / ds, b = (own_end - s) / ds;
-    tokens.narrow(0, own_start / ds, b - a).copy_(ids.narrow(0, a, b - a));
+    auto q = model_->network->quantizer()->forward(
+        enc.latent.reshape({static_cast<int64_t>(count) * n, -1}), Q, false);
+    const torch::Tensor ids = q.ids.to(torch::kInt).view({static_cast<int64_t>(count), n, Q});
+    for (size_t k = first; k < first + count; ++k) {
+      const int s = windows[k].first;
+      const int own_start = k == 0 ? 0 : mid(k - 1);
+      const int own_end = k + 1 == windows.size() ? frames : mid(k);
+      const int a = (own_start - s) / ds, b = (own_end - s) / ds;
+      tokens.narrow(0, own_start / ds, b - a).copy_(ids[k - first].narrow(0, a, b - a));
+    }
   }
   return tokens;
 }
@@ -256,10 +293,17 @@ Result<torch::Tensor> MotionCodec::DecodeTokens(const torch::Tensor& tokens,
   const int frames = static_cast<int>(tokens.size(0)) * ds;
   const auto windows = Windows(frames);
   std::vector<torch::Tensor> outputs;
-  for (const auto& [s, len] : windows) {
-    const torch::Tensor z =
-        model_->network->quantizer()->Lookup(tokens.narrow(0, s / ds, len / ds).to(torch::kLong), Q);
-    outputs.push_back(model_->network->Decode(z.unsqueeze(0), target.tensors).squeeze(0));
+  const size_t per_batch = WindowsPerBatch(target.tensors.num_joints);
+  for (size_t first = 0; first < windows.size(); first += per_batch) {
+    const size_t count = std::min(per_batch, windows.size() - first);
+    std::vector<torch::Tensor> latents;
+    for (size_t k = first; k < first + count; ++k) {
+      const auto [s, len] = windows[k];
+      latents.push_back(model_->network->quantizer()->Lookup(
+          tokens.narrow(0, s / ds, len / ds).to(torch::kLong), Q));
+    }
+    const torch::Tensor decoded = model_->network->Decode(torch::stack(latents), target.tensors);
+    for (size_t k = 0; k < count; ++k) outputs.push_back(decoded[k]);
   }
   return model_->DenormalizeOutput(Blend(outputs, windows, frames).unsqueeze(0), target.tensors)
       .squeeze(0);
@@ -274,16 +318,22 @@ torch::Tensor MotionCodec::ReconstructFeatures(const PreparedClip& clip,
   const auto windows = Windows(frames);
   const bool rvq = model_->config().bottleneck.kind == "rvq";
   std::vector<torch::Tensor> outputs;
-  for (const auto& [s, len] : windows) {
-    tokenizer::EncodeResult enc = model_->network->Encode(input.narrow(1, s, len), clip.target.tensors);
-    torch::Tensor z = enc.latent;
+  const size_t per_batch = WindowsPerBatch(std::max(clip.target.tensors.num_joints,
+                                                    target.tensors.num_joints));
+  for (size_t first = 0; first < windows.size(); first += per_batch) {
+    const size_t count = std::min(per_batch, windows.size() - first);
+    tokenizer::EncodeResult enc = model_->network->Encode(
+        StackWindows(input, windows, first, count), clip.target.tensors);
+    torch::Tensor z = enc.latent;  // [count, n, latent]
     if (rvq) {
       const int64_t n = z.size(1);
       z = model_->network->quantizer()
-              ->forward(z.reshape({n, -1}), model_->config().bottleneck.layers, false)
-              .quantized.view({1, n, -1});
+              ->forward(z.reshape({static_cast<int64_t>(count) * n, -1}),
+                        model_->config().bottleneck.layers, false)
+              .quantized.view({static_cast<int64_t>(count), n, -1});
     }
-    outputs.push_back(model_->network->Decode(z, target.tensors).squeeze(0));
+    const torch::Tensor decoded = model_->network->Decode(z, target.tensors);
+    for (size_t k = 0; k < count; ++k) outputs.push_back(decoded[k]);
   }
   const torch::Tensor blended = Blend(outputs, windows, frames).narrow(0, 0, clip.features.features.num_frames);
   return model_->DenormalizeOutput(blended.unsqueeze(0), target.tensors).squeeze(0);

@@ -75,6 +75,13 @@ class MotionCodec {
   Result<PreparedRig> PrepareRig(const Skeleton& skeleton, const Motion& motion,
                                  const std::string& name,
                                  const std::string& descriptions_yaml = "") const;
+  // The same with `profile` in place of the one ProfileFor(skeleton) chooses.
+  Result<PreparedRig> PrepareRig(const Skeleton& skeleton, const Motion& motion,
+                                 const std::string& name, const std::string& descriptions_yaml,
+                                 const RigProfile& profile) const;
+  // The rig profile PrepareRig uses for `skeleton`: the best match among the codec's
+  // profiles, else one derived from the skeleton.
+  RigProfile ProfileFor(const Skeleton& skeleton) const;
   Result<PreparedClip> PrepareClip(const std::string& bvh_path) const;
   Result<PreparedClip> PrepareClip(const Skeleton& skeleton, const Motion& motion,
                                    const std::string& name,
@@ -106,6 +113,9 @@ class MotionCodec {
  private:
   // Window starts over `frames` (a multiple of the down-sampling) and each window's length.
   std::vector<std::pair<int, int>> Windows(int frames) const;
+  // Windows go through the network several at a time, one dense batch [B, window, J, C]:
+  // fewer, larger calls. B shrinks as the rig grows, so memory stays bounded.
+  int WindowsPerBatch(int joints) const;
   torch::Tensor Blend(const std::vector<torch::Tensor>& outputs,
                       const std::vector<std::pair<int, int>>& windows, int frames) const;
   // Raw [T, J, 26] -> normalised [1, Tp, J, 26], Tp a multiple of the down-sampling.
