@@ -138,6 +138,7 @@ int RunEval(const std::vector<std::string>& args) {
   std::map<std::string, Mean> model_by_group, base_by_group;
   Mean model_all, base_all;
   double internal = 0, cross = 0, internal_local = 0, cross_local = 0;
+  double cross_carried = 0, cross_carried_local = 0;
   int retargeted = 0;
   size_t index = 0;
   for (const auto& e : selected) {
@@ -162,10 +163,18 @@ int RunEval(const std::vector<std::string>& args) {
       const anyrig::train::RigVariant variants[2] = {
           anyrig::train::MakeBoneLengthVariant(bvh->skeleton, bvh->motion, 1000 + index),
           anyrig::train::MakeInsertRenameVariant(bvh->skeleton, bvh->motion)};
-      double errors[2] = {0, 0}, local[2] = {0, 0};
+      // internal, cross, and cross once more with the source's reference pose carried over
+      double errors[3] = {0, 0, 0}, local[3] = {0, 0, 0};
       bool ok = true;
-      for (int k = 0; k < 2 && ok; ++k) {
-        auto rig = (*codec)->PrepareRig(variants[k].skeleton, variants[k].motion, e.file + " variant");
+      for (int k = 0; k < 3 && ok; ++k) {
+        const anyrig::train::RigVariant& variant = variants[k == 0 ? 0 : 1];
+        anyrig::RigProfile profile = (*codec)->ProfileFor(variant.skeleton);
+        if (k == 2) {
+          profile.reference_pose =
+              anyrig::train::CarriedReferencePose(variant, clip->target.canonical.reference);
+        }
+        auto rig = (*codec)->PrepareRig(variant.skeleton, variant.motion, e.file + " variant", "",
+                                        profile);
         if (!rig.ok()) {
           std::cerr << "\n" << rig.status().message() << " (skipped)\n";
           ok = false;
@@ -176,16 +185,18 @@ int RunEval(const std::vector<std::string>& args) {
           ok = false;
           break;
         }
-        errors[k] = anyrig::train::RetargetError(variants[k].skeleton, variants[k].motion, *result,
+        errors[k] = anyrig::train::RetargetError(variant.skeleton, variant.motion, *result,
                                                  rig->canonical.height);
-        local[k] = anyrig::train::RetargetError(variants[k].skeleton, variants[k].motion, *result,
+        local[k] = anyrig::train::RetargetError(variant.skeleton, variant.motion, *result,
                                                 rig->canonical.height, true);
       }
       if (ok) {
         internal += errors[0];
         cross += errors[1];
+        cross_carried += errors[2];
         internal_local += local[0];
         cross_local += local[1];
+        cross_carried_local += local[2];
         ++retargeted;
       }
     }
@@ -209,7 +220,12 @@ int RunEval(const std::vector<std::string>& args) {
         << retargeted << " clips: internal (bone lengths x[0.8, 1.25]) " << F(internal / retargeted, 2)
         << ", cross (a joint inserted in every limb bone, joints renamed) " << F(cross / retargeted, 2)
         << "; relative to the root in each frame: internal " << F(internal_local / retargeted, 2)
-        << ", cross " << F(cross_local / retargeted, 2) << "\n";
+        << ", cross " << F(cross_local / retargeted, 2) << "\n"
+        << "\nThe cross variant matches no rig profile, so its reference pose is its rest pose "
+        << "(as for a user's unprofiled rig); the internal one keeps the source's profile. Cross "
+        << "with the source's reference pose carried over (inserted joints at rest): "
+        << F(cross_carried / retargeted, 2) << ", relative to the root "
+        << F(cross_carried_local / retargeted, 2) << "\n";
   }
   std::cout << out.str();
   if (p->Has("-o")) {

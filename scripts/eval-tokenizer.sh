@@ -34,7 +34,7 @@ trap 'rm -rf "$TMP"' EXIT
   echo "## cross split (CMU rigs, never trained on)"
   echo; cat "$TMP/cross.md"; echo
   echo "## retargeting error (Bandai ds2 test takes onto rig variants with known ground truth)"
-  echo; grep -i "retargeting" "$TMP/retarget.md" || echo "(none)"; echo
+  echo; grep -i -A2 "^retargeting error" "$TMP/retarget.md" || echo "(none)"; echo
   echo "## The paper's figures (SATA, ICML 2026), for scale"
   echo
   echo "| setting | JR | JP |"

@@ -139,6 +139,7 @@ RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion,
   RigVariant v;
   v.skeleton = skeleton;
   v.motion = motion;
+  for (int j = 0; j < J; ++j) v.source_joint.push_back(j);
   for (int j = path + 1; j < J; ++j) v.skeleton.offsets[j] = skeleton.offsets[j] * f[j];
   for (EndSite& e : v.skeleton.end_sites) e.offset *= f[e.parent];
   for (int t = 0; t < motion.num_frames; ++t) {
@@ -193,6 +194,7 @@ RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motio
     v.skeleton.end_sites.push_back(e);
   }
   const int N = v.skeleton.num_joints();
+  for (int k = 0; k < N; ++k) v.source_joint.push_back(std::max(-1, source_of[k]));
   v.motion = Motion::RestPose(v.skeleton, motion.num_frames, motion.fps);
   for (int t = 0; t < motion.num_frames; ++t) {
     for (int k = 0; k < N; ++k) {
@@ -204,6 +206,15 @@ RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motio
     }
   }
   return v;
+}
+
+ReferencePoseSpec CarriedReferencePose(const RigVariant& variant, const Pose& source_reference) {
+  Pose pose = RestPose(variant.skeleton);
+  for (int k = 0; k < variant.skeleton.num_joints(); ++k) {
+    const int j = variant.source_joint[k];
+    if (j >= 0) pose.rotations[k] = source_reference.rotations[j];
+  }
+  return PinPose(variant.skeleton, pose, EulerOrder{2, 0, 1}, "carried from the source rig");
 }
 
 double RetargetError(const Skeleton& skeleton, const Motion& truth, const Motion& result,

@@ -43,10 +43,16 @@ ClipMetrics CompareCanonical(const Skeleton& canonical, const Motion& truth, con
 //             another naming convention (Left/Right prefixes).
 struct RigVariant {
   Skeleton skeleton;
-  Motion motion;  // the ground truth
+  Motion motion;                  // the ground truth
+  std::vector<int> source_joint;  // per joint: the joint of the source rig, -1 if inserted
 };
 RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion, uint64_t seed);
 RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motion);
+// The source rig's reference pose carried onto its variant (inserted joints at identity) as
+// a pinned reference: the variant then differs from the source in bones and names only, not
+// in the pose its rotations are measured from. (A variant without a matching profile
+// otherwise gets the reference a user's unprofiled rig gets: its rest pose.)
+ReferencePoseSpec CarriedReferencePose(const RigVariant& variant, const Pose& source_reference);
 
 // SAME's retargeting error of `result` against `truth` (same skeleton): mean over joints and
 // frames of |p - p*|^2 / height^2 x 1000, with both paths starting at the truth's start.
