@@ -2,12 +2,13 @@
 # Writes results/tokenizer.md: `anyrig eval tokenizer` on the test, zeroshot and cross splits
 # (JR, RT, JP, FS, GP beside the rest-pose baseline) and the retargeting error on rig
 # variants, for the model given (default: the shipped models/tokenizer.h5).
-#   bash scripts/eval-tokenizer.sh [MODEL] [MAX_CLIPS]      (THREADS=T: LibTorch threads, default 2)
+#   bash scripts/eval-tokenizer.sh [MODEL] [MAX_CLIPS]      (THREADS=T: LibTorch threads, default 2;
+#   ANYRIG_BUILD_DIR: the build folder, default build)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MODEL="${1:-models/tokenizer.h5}"
 MAX="${2:-1000}"
-A=build/app/anyrig
+A="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
 T=(--threads "${THREADS:-2}")
 [ -x "$A" ] || bash scripts/build.sh
 OUT=results/tokenizer.md
