@@ -162,6 +162,17 @@ ANYRIG_AVX2 inline void WeightedRows(const float* p, int64_t p_stride, const flo
   if (c < width) WeightedSum<R, 1>(p, p_stride, v + c, stride, L, scale, out + c, out_stride);
 }
 
+// rows[j][c] (rows `stride` apart, j < L, c < width) -> out[c][j], each row of out `padded`
+// floats, zero beyond L: K or V transposed so a score row is whole-vector FMAs.
+ANYRIG_AVX2 inline void TransposePadded(const float* rows, int64_t stride, int64_t L,
+                                        int64_t width, int64_t padded, float* out) {
+  for (int64_t c = 0; c < width; ++c) {
+    float* row = out + c * padded;
+    for (int64_t j = 0; j < L; ++j) row[j] = rows[j * stride + c];
+    for (int64_t j = L; j < padded; ++j) row[j] = 0.0f;
+  }
+}
+
 // One head of one sequence: out[i] = softmax_j(scale * q[i] . k[j]) v[j]. Rows of q, k, v
 // and out are `stride` / `out_stride` floats apart. `kt` holds width x padded floats, `s`
 // 2 x padded floats (padded = L rounded up to 8). With `probabilities` (L x L), the softmax
@@ -170,13 +181,7 @@ ANYRIG_AVX2 void AttendOneHead(const float* q, const float* k, const float* v, i
                                float* out, int64_t out_stride, int64_t L, int64_t width,
                                float scale, float* kt, float* s, float* probabilities) {
   const int64_t padded = (L + 7) / 8 * 8, blocks = padded / 8;
-  // K transposed and zero-padded to whole vectors, so a score row is `blocks` vector FMAs
-  // per head channel.
-  for (int64_t c = 0; c < width; ++c) {
-    float* row = kt + c * padded;
-    for (int64_t j = 0; j < L; ++j) row[j] = k[j * stride + c];
-    for (int64_t j = L; j < padded; ++j) row[j] = 0.0f;
-  }
+  TransposePadded(k, stride, L, width, padded, kt);
   const __m256 vscale = _mm256_set1_ps(scale);
   const __m256 last_valid = _mm256_castsi256_ps(_mm256_cmpgt_epi32(
       _mm256_set1_epi32(static_cast<int>(L - (blocks - 1) * 8)),
@@ -231,11 +236,7 @@ ANYRIG_AVX2 void AttendOneHeadBackward(const float* q, const float* k, const flo
                                        int64_t width, float scale, float* dq, float* dk,
                                        float* dv, float* vt, float* p, float* ds) {
   const int64_t padded = (L + 7) / 8 * 8, blocks = padded / 8;
-  for (int64_t c = 0; c < width; ++c) {
-    float* row = vt + c * padded;
-    for (int64_t j = 0; j < L; ++j) row[j] = v[j * stride + c];
-    for (int64_t j = L; j < padded; ++j) row[j] = 0.0f;
-  }
+  TransposePadded(v, stride, L, width, padded, vt);
   for (int64_t j = L; j < padded; ++j) p[j] = 0.0f;
   const __m256 one = _mm256_set1_ps(1.0f);
   for (int64_t i = 0; i < L; ++i) {
@@ -278,15 +279,25 @@ bool FusedAttentionFits(const torch::Tensor& projected) {
 
 namespace {
 
+// Sizes and strides of a [N, L, 3, H, width] projection and its [N, L, H * width] output.
+struct HeadLayout {
+  explicit HeadLayout(const torch::Tensor& projected)
+      : N(projected.size(0)), L(projected.size(1)), H(projected.size(3)),
+        width(projected.size(4)), stride(3 * H * width), out_stride(H * width),
+        padded((L + 7) / 8 * 8) {}
+  // per-thread scratch of the kernels: a transposed K or V and two padded rows
+  size_t scratch_floats() const { return static_cast<size_t>((width + 2) * padded); }
+  const int64_t N, L, H, width, stride, out_stride, padded;
+};
+
 // The kernel over every (sequence, head) pair, split over the intra-op threads. Returns the
 // output and, when `keep_probabilities`, the softmax [N, H, L, L] for the backward pass.
 std::pair<torch::Tensor, torch::Tensor> Forward(const torch::Tensor& projected, double scale,
                                                 bool keep_probabilities) {
   RECORD_FUNCTION("anyrig::fused_attention", std::vector<c10::IValue>());  // a profile row
-  const int64_t N = projected.size(0), L = projected.size(1), H = projected.size(3),
-                width = projected.size(4);
-  const int64_t stride = 3 * H * width, out_stride = H * width;
-  const int64_t padded = (L + 7) / 8 * 8;
+  const HeadLayout layout(projected);
+  const int64_t N = layout.N, L = layout.L, H = layout.H, width = layout.width;
+  const int64_t stride = layout.stride, out_stride = layout.out_stride, padded = layout.padded;
   torch::Tensor out = torch::empty({N, L, H * width}, projected.options());
   torch::Tensor probabilities;
   if (keep_probabilities) probabilities = torch::empty({N, H, L, L}, projected.options());
@@ -295,7 +306,7 @@ std::pair<torch::Tensor, torch::Tensor> Forward(const torch::Tensor& projected, 
   float* kept = keep_probabilities ? probabilities.data_ptr<float>() : nullptr;
   const float scale_f = static_cast<float>(scale);
   at::parallel_for(0, N * H, 8, [&](int64_t first, int64_t last) {
-    std::vector<float> scratch(static_cast<size_t>((width + 2) * padded));
+    std::vector<float> scratch(layout.scratch_floats());
     for (int64_t index = first; index < last; ++index) {
       const int64_t n = index / H, h = index % H;
       const float* sequence = in + n * L * stride + h * width;
@@ -311,10 +322,9 @@ std::pair<torch::Tensor, torch::Tensor> Forward(const torch::Tensor& projected, 
 torch::Tensor Backward(const torch::Tensor& projected, const torch::Tensor& probabilities,
                        const torch::Tensor& grad_out, double scale) {
   RECORD_FUNCTION("anyrig::fused_attention_backward", std::vector<c10::IValue>());
-  const int64_t N = projected.size(0), L = projected.size(1), H = projected.size(3),
-                width = projected.size(4);
-  const int64_t stride = 3 * H * width, out_stride = H * width;
-  const int64_t padded = (L + 7) / 8 * 8;
+  const HeadLayout layout(projected);
+  const int64_t N = layout.N, L = layout.L, H = layout.H, width = layout.width;
+  const int64_t stride = layout.stride, out_stride = layout.out_stride, padded = layout.padded;
   torch::Tensor grad = torch::zeros_like(projected);
   const float* in = projected.data_ptr<float>();
   const float* kept = probabilities.data_ptr<float>();
@@ -322,7 +332,7 @@ torch::Tensor Backward(const torch::Tensor& projected, const torch::Tensor& prob
   float* result = grad.data_ptr<float>();
   const float scale_f = static_cast<float>(scale);
   at::parallel_for(0, N * H, 8, [&](int64_t first, int64_t last) {
-    std::vector<float> scratch(static_cast<size_t>((width + 2) * padded));
+    std::vector<float> scratch(layout.scratch_floats());
     for (int64_t index = first; index < last; ++index) {
       const int64_t n = index / H, h = index % H;
       const int64_t offset = n * L * stride + h * width;

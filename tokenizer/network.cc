@@ -83,9 +83,9 @@ torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x) {
     return Affine(out_proj_, FusedSelfAttention(projected, scale));
   }
   if (!at::GradMode::is_enabled()) {
-    // Inference without the fused kernel: each head's q, k and v are strided views of the projection (no copies), and
-    // the heads run in parallel: LibTorch's CPU bmm loops over its batch of small matrices on
-    // one thread. (Not baddbmm with beta 0 for the scale: its small-matrix CPU kernel then
+    // Inference without the fused kernel: each head's q, k and v are strided views of the
+    // projection (no copies), and the heads run in parallel: LibTorch's CPU bmm loops over its
+    // batch of small matrices on one thread. (Not baddbmm with beta 0 for the scale: its small-matrix CPU kernel then
     // multiplies an uninitialised result by 0, which gives NaN where that memory held one.)
     const torch::Tensor out = torch::empty({N, L, d}, x.options());
     at::parallel_for(0, heads_, 1, [&](int64_t first, int64_t last) {
