@@ -74,6 +74,7 @@ std::vector<ConfigField> Fields(TokenizerConfig& c) {
       {"train", "log_every", &t.log_every},
       {"train", "rig_variants", &t.rig_variants},
       {"train", "retarget_share", &t.retarget_share},
+      {"train", "reference_variants", &t.reference_variants},
   };
 }
 
@@ -141,6 +142,9 @@ Status TokenizerConfig::Validate() const {
   if (!(train.retarget_share >= 0 && train.retarget_share <= 1)) {
     return err("train.retarget_share", "must be in [0, 1]");
   }
+  if (train.reference_variants < 0 || train.reference_variants > 64) {
+    return err("train.reference_variants", "must be in [0, 64]");
+  }
   return Status::Ok();
 }
 
@@ -168,7 +172,9 @@ std::string TokenizerConfigToYaml(const TokenizerConfig& config) {
   fields.erase(std::remove_if(fields.begin(), fields.end(), [&](const ConfigField& f) {
                  return (f.key == "rig_variants" && copy.train.rig_variants == defaults.rig_variants) ||
                         (f.key == "retarget_share" &&
-                         copy.train.retarget_share == defaults.retarget_share);
+                         copy.train.retarget_share == defaults.retarget_share) ||
+                        (f.key == "reference_variants" &&
+                         copy.train.reference_variants == defaults.reference_variants);
                }),
                fields.end());
   return ConfigFieldsToYaml(fields);

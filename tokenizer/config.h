@@ -82,6 +82,9 @@ struct TrainConfig {
   // With variants, validation also logs the retargeting JP onto them. 0: reconstruction only.
   int rig_variants = 0;
   double retarget_share = 0.5;
+  // Reference-pose variants of every training rig besides them (train/rig_variants.h): the
+  // same motion measured from a reference pose taken from a training frame.
+  int reference_variants = 0;
 };
 
 struct TokenizerConfig {

@@ -79,6 +79,24 @@ class Embeddings {
   std::map<std::string, std::vector<float>> known_;
 };
 
+// The describer's sentences for the variant's rest pose, their embeddings and the tensors.
+Status DescribeVariant(VariantRig* v, const FeatureStats& stats, int text_dim,
+                       Embeddings* embeddings) {
+  CorpusRig& rig = v->rig;
+  const WorldMotion rest = RestPoseWorld(rig.skeleton);
+  auto descriptions = DescribeJoints(rig.skeleton, rest.positions, rest.end_sites);
+  if (!descriptions.ok()) return descriptions.status().WithPrefix(rig.name);
+  rig.descriptions.clear();
+  for (const JointDescription& d : *descriptions) rig.descriptions.push_back(d.text);
+  auto text = embeddings->Of(rig.descriptions);
+  if (!text.ok()) return text.status().WithPrefix(rig.name);
+  rig.text = std::move(text).value();
+  auto tensors = MakeRigTensors(rig, stats, text_dim);
+  if (!tensors.ok()) return tensors.status();
+  v->tensors = std::move(tensors).value();
+  return Status::Ok();
+}
+
 Result<VariantRig> MakeVariant(const CorpusRig& base, int base_index, int k, uint64_t seed,
                                const FeatureStats& stats, int text_dim, Embeddings* embeddings) {
   const Skeleton& s = base.skeleton;
@@ -165,16 +183,69 @@ Result<VariantRig> MakeVariant(const CorpusRig& base, int base_index, int k, uin
   for (int j = 0; j < out.num_joints(); ++j) {
     if (v.source_of[j] >= 0) rig.animated[j] = base.animated[v.source_of[j]];
   }
-  const WorldMotion rest = RestPoseWorld(out);
-  auto descriptions = DescribeJoints(out, rest.positions, rest.end_sites);
-  if (!descriptions.ok()) return descriptions.status().WithPrefix(rig.name);
-  for (const JointDescription& d : *descriptions) rig.descriptions.push_back(d.text);
-  auto text = embeddings->Of(rig.descriptions);
-  if (!text.ok()) return text.status().WithPrefix(rig.name);
-  rig.text = std::move(text).value();
-  auto tensors = MakeRigTensors(rig, stats, text_dim);
-  if (!tensors.ok()) return tensors.status();
-  v.tensors = std::move(tensors).value();
+  Status finished = DescribeVariant(&v, stats, text_dim, embeddings);
+  if (!finished.ok()) return finished;
+  return v;
+}
+
+// Frame `frame` of corpus clip `clip` (on `base`) as a reference pose of `shape` (base itself
+// or one of its shape variants): the base's local rotations, identity at inserted joints and
+// at the root (so the re-based rig faces as the base does), rest offsets.
+Result<Pose> FramePose(const CorpusRig& base, const CorpusClip& clip, int frame,
+                       const Skeleton& shape, const std::vector<int>& source_of) {
+  const int J = base.skeleton.num_joints();
+  DynamicFeatures one;
+  one.Reset(1, J, kDynamicFeatureDim, 20);
+  const torch::Tensor f = clip.features[frame].to(torch::kFloat).contiguous();
+  std::copy(f.data_ptr<float>(), f.data_ptr<float>() + one.values.size(), one.values.begin());
+  auto motion = OutputToMotion(base.skeleton, DynamicToOutput(one));
+  if (!motion.ok()) return motion.status().WithPrefix(clip.file);
+  Pose pose = RestPose(shape);
+  for (int k = 1; k < shape.num_joints(); ++k) {
+    const int j = source_of.empty() ? k : source_of[k];
+    if (j >= 0) pose.rotations[k] = motion->rotation(0, j);
+  }
+  return pose;
+}
+
+// Reference-pose variant i of `base`: `shape` (or the base) re-based onto a frame of one of
+// `clips` (the rig's own), then scaled to height 1 as canonical form scales a rig.
+Result<VariantRig> MakeReferenceVariant(const CorpusRig& base, int base_index, int i,
+                                        const VariantRig* shape, const Corpus& corpus,
+                                        const std::vector<int>& clips, uint64_t seed,
+                                        const FeatureStats& stats, int text_dim,
+                                        Embeddings* embeddings) {
+  std::mt19937_64 rng(Fnv1a(base.key, seed * 1000003ULL + 7777ULL + static_cast<uint64_t>(i)));
+  const CorpusClip& clip =
+      corpus.clips[clips[std::uniform_int_distribution<size_t>(0, clips.size() - 1)(rng)]];
+  const int frame = std::uniform_int_distribution<int>(0, clip.frames() - 1)(rng);
+  VariantRig v;
+  if (shape != nullptr) {
+    v = *shape;
+  } else {
+    v.base = base_index;
+    v.rig = base;
+    for (int j = 0; j < base.skeleton.num_joints(); ++j) v.source_of.push_back(j);
+  }
+  const Skeleton& before = v.rig.skeleton;
+  auto pose = FramePose(base, clip, frame, before, v.source_of);
+  if (!pose.ok()) return pose.status();
+  auto rebased = RebasedRig::Create(before, *pose);
+  if (!rebased.ok()) return rebased.status().WithPrefix(base.name + " reference variant");
+  Skeleton out = rebased->rebased();
+  double low, extent;
+  RestExtent(out, &low, &extent);
+  v.reference_scale = extent > 1e-9 ? 1.0 / extent : 1.0;
+  for (Eigen::Vector3d& o : out.offsets) o *= v.reference_scale;
+  for (EndSite& e : out.end_sites) e.offset *= v.reference_scale;
+  v.rebase = std::move(rebased).value();
+  v.rig.skeleton = std::move(out);
+  v.rig.key = base.key + "/reference" + std::to_string(i);
+  v.rig.name = base.name + " reference variant " + std::to_string(i) + " (" + clip.file +
+               " frame " + std::to_string(frame) + ")";
+  v.rig.height /= v.reference_scale;
+  Status finished = DescribeVariant(&v, stats, text_dim, embeddings);
+  if (!finished.ok()) return finished;
   return v;
 }
 
@@ -194,13 +265,27 @@ std::string OtherSideConvention(const std::string& name) {
 
 Result<std::vector<std::vector<VariantRig>>> MakeVariantRigs(
     const Corpus& corpus, int per_rig, uint64_t seed, const FeatureStats& stats, int text_dim,
-    text::SentenceEncoder* encoder) {
+    text::SentenceEncoder* encoder, int reference_per_rig, const std::vector<int>& pose_clips) {
   if (encoder == nullptr) return Status::Error("rig variants: no sentence encoder");
   std::vector<std::vector<VariantRig>> all(corpus.rigs.size());
   Embeddings embeddings(corpus, encoder, text_dim);
   for (size_t r = 0; r < corpus.rigs.size(); ++r) {
     for (int k = 0; k < per_rig; ++k) {
       auto v = MakeVariant(corpus.rigs[r], static_cast<int>(r), k, seed, stats, text_dim, &embeddings);
+      if (!v.ok()) return v.status();
+      all[r].push_back(std::move(v).value());
+    }
+    std::vector<int> clips;
+    for (int c : pose_clips) {
+      if (c >= 0 && c < static_cast<int>(corpus.clips.size()) && corpus.clips[c].rig == static_cast<int>(r) &&
+          corpus.clips[c].frames() > 0) {
+        clips.push_back(c);
+      }
+    }
+    for (int i = 0; i < reference_per_rig && !clips.empty(); ++i) {
+      const VariantRig* shape = per_rig > 0 ? &all[r][i % per_rig] : nullptr;
+      auto v = MakeReferenceVariant(corpus.rigs[r], static_cast<int>(r), i, shape, corpus, clips,
+                                    seed, stats, text_dim, &embeddings);
       if (!v.ok()) return v.status();
       all[r].push_back(std::move(v).value());
     }
@@ -212,7 +297,9 @@ Result<torch::Tensor> VariantFeatures(const CorpusRig& base, const VariantRig& v
                                       const torch::Tensor& windows, double fps,
                                       const FeatureOptions& options) {
   const Skeleton& s = base.skeleton;
-  const Skeleton& vs = variant.rig.skeleton;
+  // the shape variant: the motion is carried onto it first, then re-based and scaled
+  const Skeleton& vs = variant.rebase ? variant.rebase->source() : variant.rig.skeleton;
+  const Skeleton& final_rig = variant.rig.skeleton;
   const int64_t B = windows.size(0), T = windows.size(1), J = windows.size(2);
   if (windows.dim() != 4 || J != s.num_joints() || windows.size(3) != kDynamicFeatureDim) {
     return Status::Error(base.name + ": windows of shape " + std::to_string(windows.dim()) +
@@ -242,9 +329,13 @@ Result<torch::Tensor> VariantFeatures(const CorpusRig& base, const VariantRig& v
                                      (motion->translation(t, j) - s.offsets[j]) / variant.length_scale);
       }
     }
-    const double shift = LowPercentile(s, *motion) - LowPercentile(vs, m);
+    if (variant.rebase) {
+      m = variant.rebase->ToRebased(m);
+      for (Eigen::Vector3d& p : m.translations) p *= variant.reference_scale;
+    }
+    const double shift = LowPercentile(s, *motion) - LowPercentile(final_rig, m);
     for (int t = 0; t < T; ++t) m.translation(t, 0).y() += shift;
-    Status e = extractor.Extract(vs, m, &out);
+    Status e = extractor.Extract(final_rig, m, &out);
     if (!e.ok()) return e.WithPrefix(variant.rig.name);
     std::copy(out.values.begin(), out.values.end(), result[b].data_ptr<float>());
   }

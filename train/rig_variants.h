@@ -13,7 +13,17 @@
 // The benchmark of `anyrig eval tokenizer --retarget` applies fixed transforms of this kind to
 // test clips; its inserted variant (every limb bone split in the middle, every name
 // converted) is one member of this distribution among many thousands.
+//
+// Reference-pose variants (train.reference_variants): a rig whose reference pose is not the
+// one canonical form pinned for its base (a user's unprofiled rig is referenced to its BVH
+// rest pose or its frame 0) carries the same motion as other local rotations and other
+// offsets. Each such variant is shape variant k % rig_variants (or the base itself) re-based
+// (skeleton/rest_pose.h) onto a pose from a training frame of its rig, root rotation taken
+// out so it faces the same way, and scaled back to height 1, so encoding on one reference and
+// decoding on another is in the loss too.
 #pragma once
+
+#include <optional>
 
 #include <torch/torch.h>
 
@@ -23,6 +33,7 @@
 
 #include "skeleton/feature_stats.h"
 #include "skeleton/features.h"
+#include "skeleton/rest_pose.h"
 #include "skeleton/status.h"
 #include "tokenizer/rig_tensors.h"
 #include "train/corpus.h"
@@ -40,18 +51,27 @@ struct VariantRig {
   std::vector<int> source_of;     // [J'] joint of the base rig, -1 for an inserted joint
   double length_scale = 1;        // divides every length (the variant's height back to 1)
   double root_scale = 1;          // the root path's factor (rest root height ratio)
+  // Reference-pose variants: the shape variant (rebase->source()) re-based onto another
+  // reference pose, then every length multiplied by reference_scale (height back to 1).
+  std::optional<RebasedRig> rebase;
+  double reference_scale = 1;
 };
 
-// `per_rig` variants of every corpus rig, a function of (seed, rig key, k) only. Joint
-// descriptions are the describer's (a base rig's overrides file does not apply).
+// `per_rig` shape variants of every corpus rig, then `reference_per_rig` reference-pose
+// variants whose poses come from frames of `pose_clips` (corpus clip indices: the training
+// clips) of that rig; a rig without such clips gets none. A function of (seed, rig key, k)
+// and the clips only. Joint descriptions are the describer's (a base rig's overrides file
+// does not apply).
 Result<std::vector<std::vector<VariantRig>>> MakeVariantRigs(
     const Corpus& corpus, int per_rig, uint64_t seed, const FeatureStats& stats, int text_dim,
-    text::SentenceEncoder* encoder);
+    text::SentenceEncoder* encoder, int reference_per_rig = 0,
+    const std::vector<int>& pose_clips = {});
 
 // Raw F_m windows [b, T, J, 26] of `base` at `fps` -> the same motion on `variant`:
 // [b, T, J', 26].
-// The root keeps its path scaled by root_scale, then each window is shifted vertically so its
-// lowest points (5th percentile over frames) stand where the base window's do.
+// The root keeps its path scaled by root_scale (a reference-pose variant: then re-based and
+// every length scaled), then each window is shifted vertically so its lowest points (5th
+// percentile over frames) stand where the base window's do.
 Result<torch::Tensor> VariantFeatures(const CorpusRig& base, const VariantRig& variant,
                                       const torch::Tensor& windows, double fps,
                                       const FeatureOptions& options);

@@ -83,7 +83,8 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
     const tokenizer::RigTensors* in_rig = &rigs[sb.rig];
     const tokenizer::RigTensors* out_rig = in_rig;
     torch::Tensor in_raw = sb.features, out_raw = sb.features;
-    if (variants != nullptr && retarget != Retarget::kNone && !variants->empty()) {
+    if (variants != nullptr && retarget != Retarget::kNone && !variants->empty() &&
+        !variants->rigs[sb.rig].empty()) {
       const std::vector<VariantRig>& mine = variants->rigs[sb.rig];
       std::mt19937_64 vr(StepSeed(seed, step, 5 + 1000 * sb.slot));
       std::uniform_real_distribution<double> unit(0, 1);
@@ -309,14 +310,17 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   variants.share = cfg.train.retarget_share;
   variants.features.contact_height = cfg.data.contact_height;
   variants.features.contact_speed = cfg.data.contact_speed;
-  if (cfg.train.rig_variants > 0) {
+  if (cfg.train.rig_variants > 0 || cfg.train.reference_variants > 0) {
     const auto began = Clock::now();
     auto made = MakeVariantRigs(*corpus, cfg.train.rig_variants, o.seed, model->stats(),
-                                cfg.model.text_dim, encoder->get());
+                                cfg.model.text_dim, encoder->get(), cfg.train.reference_variants,
+                                train_clips);
     if (!made.ok()) return made.status().WithPrefix("train.rig_variants");
     variants.rigs = std::move(made).value();
-    log << "rig variants: " << cfg.train.rig_variants << " of each of " << corpus->rigs.size()
-        << " rigs in " << Fmt(std::chrono::duration<double>(Clock::now() - began).count(), 3)
+    log << "rig variants: " << cfg.train.rig_variants << " shape and "
+        << cfg.train.reference_variants << " reference-pose variants of each of "
+        << corpus->rigs.size() << " rigs in "
+        << Fmt(std::chrono::duration<double>(Clock::now() - began).count(), 3)
         << " s, retarget share " << variants.share << "\n";
   }
   WindowSampler sampler(*corpus, train_clips, cfg.data, cfg.bottleneck.downsample);

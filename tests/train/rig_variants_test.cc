@@ -1,7 +1,8 @@
 // Rig variants for the retargeting loss, on the real example rigs: the variant rig is a
 // valid canonical rig of height 1 with the joints it should have, the same seed gives the
 // same variants, and the motion on it is the base motion (same local rotations, inserted
-// joints at rest, feet where the base's are).
+// joints at rest, feet where the base's are). A reference-pose variant carries the same world
+// motion (scaled to height 1) with other local rotations.
 #include "train/rig_variants.h"
 
 #include <gtest/gtest.h>
@@ -129,6 +130,70 @@ TEST_F(RigVariantsTest, TheMotionOnAVariantKeepsTheRotationsAndTheGround) {
       EXPECT_NEAR(contact, base_contact, base_contact / 3 + 2) << v.rig.name;
     }
   }
+}
+
+TEST_F(RigVariantsTest, AReferencePoseVariantCarriesTheSameWorldMotionFromAnotherPose) {
+  const Corpus& corpus = ExampleCorpus();
+  const std::vector<int> clips = testing_support::AllClips(corpus);
+  auto variants =
+      MakeVariantRigs(corpus, 2, 3, ExampleStats(), 512, testing_support::Encoder(), 2, clips);
+  auto again =
+      MakeVariantRigs(corpus, 2, 3, ExampleStats(), 512, testing_support::Encoder(), 2, clips);
+  ASSERT_TRUE(variants.ok()) << variants.status().message();
+  ASSERT_TRUE(again.ok());
+  const tokenizer::DataConfig data = testing_support::TinyConfig().data;
+  FeatureOptions options;
+  options.contact_height = data.contact_height;
+  options.contact_speed = data.contact_speed;
+  int checked = 0;
+  for (int ci : {testing_support::ClipIndex(corpus, "human_bandai_walk.bvh"),
+                 testing_support::ClipIndex(corpus, "fox_walk.bvh")}) {
+    const CorpusClip& clip = corpus.clips[ci];
+    const CorpusRig& base = corpus.rigs[clip.rig];
+    const std::vector<VariantRig>& mine = (*variants)[clip.rig];
+    ASSERT_EQ(mine.size(), 4u) << "2 shape and 2 reference-pose variants";
+    const int T = std::min(32, clip.frames());
+    const torch::Tensor windows = clip.features.narrow(0, 0, T).unsqueeze(0);
+    for (int i = 0; i < 2; ++i) {
+      const VariantRig& shape = mine[i];
+      const VariantRig& v = mine[2 + i];
+      ASSERT_FALSE(shape.rebase.has_value());
+      ASSERT_TRUE(v.rebase.has_value()) << v.rig.name;
+      const Skeleton& s = v.rig.skeleton;
+      EXPECT_TRUE(s.Validate().ok()) << v.rig.name;
+      EXPECT_EQ(s.names, shape.rig.skeleton.names) << "re-based from shape variant " << i;
+      EXPECT_EQ(v.source_of, shape.source_of);
+      EXPECT_NEAR(VerticalRestExtent(s), 1.0, 1e-9) << v.rig.name;
+      EXPECT_EQ(v.rig.text.size(), static_cast<size_t>(s.num_joints()) * 512);
+      for (int j = 0; j < s.num_joints(); ++j) {
+        EXPECT_EQ(s.offsets[j], (*again)[clip.rig][2 + i].rig.skeleton.offsets[j]) << "seeded";
+      }
+      auto on_shape = VariantFeatures(base, shape, windows, data.fps, options);
+      auto on_variant = VariantFeatures(base, v, windows, data.fps, options);
+      ASSERT_TRUE(on_shape.ok() && on_variant.ok()) << on_variant.status().message();
+      // world positions in the facing frame: the shape variant's, times the scale
+      const torch::Tensor x = on_variant->narrow(3, kFeatureX, 3);
+      const torch::Tensor xs = on_shape->narrow(3, kFeatureX, 3) * v.reference_scale;
+      const auto horizontal = [](const torch::Tensor& t) {
+        return torch::stack({t.select(3, 0), t.select(3, 2)}, 3);
+      };
+      EXPECT_LT((horizontal(x) - horizontal(xs)).abs().max().item<double>(), 1e-4) << v.rig.name;
+      const auto above_root = [](const torch::Tensor& t) {
+        return t.select(3, 1) - t.select(3, 1).select(2, 0).unsqueeze(2);
+      };
+      EXPECT_LT((above_root(x) - above_root(xs)).abs().max().item<double>(), 1e-4) << v.rig.name;
+      // ... from other local rotations: the reference pose changed
+      const double rotation_change =
+          (on_variant->narrow(3, kFeatureQ, 6) - on_shape->narrow(3, kFeatureQ, 6)).abs().max().item<double>();
+      EXPECT_GT(rotation_change, 0.05) << v.rig.name;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 4);
+  // no clip of a rig among the pose clips: no reference-pose variants for it
+  auto none = MakeVariantRigs(corpus, 1, 3, ExampleStats(), 512, testing_support::Encoder(), 2, {});
+  ASSERT_TRUE(none.ok());
+  for (const auto& rig : *none) EXPECT_EQ(rig.size(), 1u);
 }
 
 TEST(OtherSideConventionTest, ConvertsBothWays) {

@@ -283,7 +283,7 @@ TEST_F(TrainerTest, ValidatesOnTheManifestsTestSplit) {
 TEST_F(TrainerTest, RigVariantsTrainAndValidateTheRetargetingLoss) {
   WriteManifestWithATestClip();
   const std::string config =
-      ConfigWith("variants.yaml", "  rig_variants: 2\n  retarget_share: 1.0\n");
+      ConfigWith("variants.yaml", "  rig_variants: 2\n  reference_variants: 1\n  retarget_share: 1.0\n");
   auto options = [&](const std::string& out) {
     TrainTokenizerOptions o = Options(out, 5);
     o.config = config;
@@ -293,7 +293,8 @@ TEST_F(TrainerTest, RigVariantsTrainAndValidateTheRetargetingLoss) {
     return o;
   };
   const std::string straight = Train(options("straight"));
-  EXPECT_TRUE(Contains(straight, "rig variants: 2 of each of 3 rigs")) << straight;
+  EXPECT_TRUE(Contains(straight, "rig variants: 2 shape and 1 reference-pose variants of each of 3 rigs"))
+      << straight;
   EXPECT_TRUE(Contains(straight, "retarget share 1")) << straight;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(straight, m, std::regex(R"(validate step 5 retarget jp ([0-9.e+-]+)%h)")))

@@ -1,0 +1,36 @@
+# small, continued with shape and reference-pose variants (train/rig_variants.h): 8 shape
+# variants of every training rig (bone lengths; joints inserted, names converted) and 8
+# reference-pose variants (a shape variant re-based onto a pose from a training frame of the
+# rig, as an unprofiled user rig is referenced to its rest pose or frame 0). 30% of the
+# sub-batches are encoded on one rig and decoded on a variant of it, or the other way round.
+# For `train tokenizer --init-from models/tokenizer.h5`: the model, bottleneck and data
+# sections then come from that model; lr as in small_variants_quarter.yaml.
+name: small
+model:
+  width: 64
+  heads: 4
+  ff_mult: 2
+  encoder_blocks: 3
+  decoder_blocks: 3
+bottleneck:
+  kind: rvq
+  latent_dim: 256
+  downsample: 4
+  layers: 6
+  codebook_size: 512
+data:
+  fps: 20
+  window: 64
+  overlap: 16
+train:
+  batch: 16
+  rigs_per_step: 4
+  steps: 20000
+  lr: 0.00015
+  warmup_steps: 20
+  decay_per_1000: 0.9
+  validate_every: 250
+  checkpoint_minutes: 5
+  rig_variants: 8
+  reference_variants: 8
+  retarget_share: 0.3
