@@ -161,6 +161,14 @@ int MotionCodec::WindowsPerBatch(int joints) const {
   return static_cast<int>(std::clamp<int64_t>(kJointFramesPerBatch / window_joint_frames, 1, 8));
 }
 
+void MotionCodec::ForEachWindowBatch(size_t windows, int joints,
+                                     const std::function<void(size_t, size_t)>& fn) const {
+  const size_t per_batch = WindowsPerBatch(joints);
+  for (size_t first = 0; first < windows; first += per_batch) {
+    fn(first, std::min(per_batch, windows - first));
+  }
+}
+
 namespace {
 // Windows first .. first + count of input [1, Tp, J, C] as one batch [count, len, J, C] (all
 // windows of a clip have the same length when there are several).
@@ -180,6 +188,21 @@ torch::Tensor FeatureTensor(const DynamicFeatures& f) {
   return torch::tensor(values).view({f.num_frames, f.num_joints, kDynamicFeatureDim});
 }
 }  // namespace
+
+MotionCodec::EncodedWindows MotionCodec::EncodeWindows(
+    const torch::Tensor& input, const std::vector<std::pair<int, int>>& windows, size_t first,
+    size_t count, const tokenizer::RigTensors& rig) const {
+  EncodedWindows out;
+  out.latents = model_->network->Encode(StackWindows(input, windows, first, count), rig).latent;
+  if (model_->config().bottleneck.kind == "rvq") {
+    const int64_t B = static_cast<int64_t>(count), n = out.latents.size(1);
+    const int Q = model_->config().bottleneck.layers;
+    auto q = model_->network->quantizer()->forward(out.latents.reshape({B * n, -1}), Q, false);
+    out.latents = q.quantized.view({B, n, -1});
+    out.ids = q.ids.view({B, n, Q});
+  }
+  return out;
+}
 
 torch::Tensor MotionCodec::PaddedInput(const torch::Tensor& features,
                                        const tokenizer::RigTensors& rig, int* padded_frames) const {
@@ -246,15 +269,8 @@ Result<torch::Tensor> MotionCodec::TokenizeFeatures(const torch::Tensor& feature
     const int m = (windows[a + 1].first + windows[a].first + windows[a].second) / 2;
     return m / ds * ds;
   };
-  const size_t per_batch = WindowsPerBatch(rig.num_joints);
-  for (size_t first = 0; first < windows.size(); first += per_batch) {
-    const size_t count = std::min(per_batch, windows.size() - first);
-    tokenizer::EncodeResult enc =
-        model_->network->Encode(StackWindows(input, windows, first, count), rig);
-    const int64_t n = enc.latent.size(1);
-    auto q = model_->network->quantizer()->forward(
-        enc.latent.reshape({static_cast<int64_t>(count) * n, -1}), Q, false);
-    const torch::Tensor ids = q.ids.to(torch::kInt).view({static_cast<int64_t>(count), n, Q});
+  ForEachWindowBatch(windows.size(), rig.num_joints, [&](size_t first, size_t count) {
+    const torch::Tensor ids = EncodeWindows(input, windows, first, count, rig).ids.to(torch::kInt);
     for (size_t k = first; k < first + count; ++k) {
       const int s = windows[k].first;
       const int own_start = k == 0 ? 0 : mid(k - 1);
@@ -262,7 +278,7 @@ Result<torch::Tensor> MotionCodec::TokenizeFeatures(const torch::Tensor& feature
       const int a = (own_start - s) / ds, b = (own_end - s) / ds;
       tokens.narrow(0, own_start / ds, b - a).copy_(ids[k - first].narrow(0, a, b - a));
     }
-  }
+  });
   return tokens;
 }
 
@@ -293,9 +309,7 @@ Result<torch::Tensor> MotionCodec::DecodeTokens(const torch::Tensor& tokens,
   const int frames = static_cast<int>(tokens.size(0)) * ds;
   const auto windows = Windows(frames);
   std::vector<torch::Tensor> outputs;
-  const size_t per_batch = WindowsPerBatch(target.tensors.num_joints);
-  for (size_t first = 0; first < windows.size(); first += per_batch) {
-    const size_t count = std::min(per_batch, windows.size() - first);
+  ForEachWindowBatch(windows.size(), target.tensors.num_joints, [&](size_t first, size_t count) {
     std::vector<torch::Tensor> latents;
     for (size_t k = first; k < first + count; ++k) {
       const auto [s, len] = windows[k];
@@ -304,7 +318,7 @@ Result<torch::Tensor> MotionCodec::DecodeTokens(const torch::Tensor& tokens,
     }
     const torch::Tensor decoded = model_->network->Decode(torch::stack(latents), target.tensors);
     for (size_t k = 0; k < count; ++k) outputs.push_back(decoded[k]);
-  }
+  });
   return model_->DenormalizeOutput(Blend(outputs, windows, frames).unsqueeze(0), target.tensors)
       .squeeze(0);
 }
@@ -316,25 +330,14 @@ torch::Tensor MotionCodec::ReconstructFeatures(const PreparedClip& clip,
   const torch::Tensor input =
       PaddedInput(FeatureTensor(clip.features.features), clip.target.tensors, &frames);
   const auto windows = Windows(frames);
-  const bool rvq = model_->config().bottleneck.kind == "rvq";
   std::vector<torch::Tensor> outputs;
-  const size_t per_batch = WindowsPerBatch(std::max(clip.target.tensors.num_joints,
-                                                    target.tensors.num_joints));
-  for (size_t first = 0; first < windows.size(); first += per_batch) {
-    const size_t count = std::min(per_batch, windows.size() - first);
-    tokenizer::EncodeResult enc = model_->network->Encode(
-        StackWindows(input, windows, first, count), clip.target.tensors);
-    torch::Tensor z = enc.latent;  // [count, n, latent]
-    if (rvq) {
-      const int64_t n = z.size(1);
-      z = model_->network->quantizer()
-              ->forward(z.reshape({static_cast<int64_t>(count) * n, -1}),
-                        model_->config().bottleneck.layers, false)
-              .quantized.view({static_cast<int64_t>(count), n, -1});
-    }
+  const int joints = std::max(clip.target.tensors.num_joints, target.tensors.num_joints);
+  ForEachWindowBatch(windows.size(), joints, [&](size_t first, size_t count) {
+    const torch::Tensor z =
+        EncodeWindows(input, windows, first, count, clip.target.tensors).latents;
     const torch::Tensor decoded = model_->network->Decode(z, target.tensors);
     for (size_t k = 0; k < count; ++k) outputs.push_back(decoded[k]);
-  }
+  });
   const torch::Tensor blended = Blend(outputs, windows, frames).narrow(0, 0, clip.features.features.num_frames);
   return model_->DenormalizeOutput(blended.unsqueeze(0), target.tensors).squeeze(0);
 }

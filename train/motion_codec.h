@@ -12,6 +12,7 @@
 
 #include <torch/torch.h>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -116,6 +117,18 @@ class MotionCodec {
   // Windows go through the network several at a time, one dense batch [B, window, J, C]:
   // fewer, larger calls. B shrinks as the rig grows, so memory stays bounded.
   int WindowsPerBatch(int joints) const;
+  // Calls fn(first, count) for consecutive batches of WindowsPerBatch(joints) windows.
+  void ForEachWindowBatch(size_t windows, int joints,
+                          const std::function<void(size_t first, size_t count)>& fn) const;
+  // Windows [first, first + count) of `input` [1, Tp, J, 26] encoded on `rig`, then (an RVQ
+  // model) quantized with every layer: latents [count, n, L] and ids [count, n, Q] (ids
+  // undefined for a VAE model, whose latents are the means).
+  struct EncodedWindows {
+    torch::Tensor latents, ids;
+  };
+  EncodedWindows EncodeWindows(const torch::Tensor& input,
+                               const std::vector<std::pair<int, int>>& windows, size_t first,
+                               size_t count, const tokenizer::RigTensors& rig) const;
   torch::Tensor Blend(const std::vector<torch::Tensor>& outputs,
                       const std::vector<std::pair<int, int>>& windows, int frames) const;
   // Raw [T, J, 26] -> normalised [1, Tp, J, 26], Tp a multiple of the down-sampling.
