@@ -1,6 +1,38 @@
 #include "app/cli_args.h"
 
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+
 namespace anyrig::app {
+
+bool ParseNumber(const std::string& text, double* out) {
+  if (text.empty() || std::isspace(static_cast<unsigned char>(text[0]))) return false;
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (*end != '\0' || errno == ERANGE || !std::isfinite(v)) return false;
+  *out = v;
+  return true;
+}
+
+bool ParseInteger(const std::string& text, long long lo, long long hi, long long* out) {
+  if (text.empty() || std::isspace(static_cast<unsigned char>(text[0]))) return false;
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (*end != '\0' || errno == ERANGE || v < lo || v > hi) return false;
+  *out = v;
+  return true;
+}
+
+bool ParseInteger(const std::string& text, int lo, int hi, int* out) {
+  long long v = 0;
+  if (!ParseInteger(text, static_cast<long long>(lo), static_cast<long long>(hi), &v)) return false;
+  *out = static_cast<int>(v);
+  return true;
+}
 
 std::string ParsedArgs::Get(const std::string& name, const std::string& fallback) const {
   auto it = values.find(name);

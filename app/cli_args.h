@@ -35,4 +35,11 @@ Result<ParsedArgs> ParseArgs(const std::vector<std::string>& args, size_t first,
 
 void PrintOptions(std::ostream& out, const std::vector<OptionSpec>& specs);
 
+// The whole of `text` as a finite number, or as an integer in [lo, hi]. False for "", "2x",
+// " 3", "nan", "inf" or a value out of range, so an option never takes half of what was typed.
+bool ParseNumber(const std::string& text, double* out);
+bool ParseInteger(const std::string& text, long long lo, long long hi, long long* out);
+// The same for an int option; `out` is left alone on failure.
+bool ParseInteger(const std::string& text, int lo, int hi, int* out);
+
 }  // namespace anyrig::app

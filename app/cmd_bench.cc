@@ -87,17 +87,7 @@ void PrintUsage(std::ostream& out) {
 
 bool ParseInt(const ParsedArgs& p, const std::string& name, long long lo, long long hi,
               long long* out) {
-  if (!p.Has(name)) return true;
-  try {
-    size_t used = 0;
-    const std::string v = p.Get(name);
-    const long long x = std::stoll(v, &used);
-    if (used == v.size() && x >= lo && x <= hi) {
-      *out = x;
-      return true;
-    }
-  } catch (const std::exception&) {
-  }
+  if (!p.Has(name) || anyrig::app::ParseInteger(p.Get(name), lo, hi, out)) return true;
   std::cerr << "anyrig bench tokenizer: " << name << " needs an integer in [" << lo << ", " << hi
             << "], got '" << p.Get(name) << "'\n";
   return false;

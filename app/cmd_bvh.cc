@@ -356,21 +356,19 @@ int RunConvert(const std::vector<std::string>& args) {
   }
   if (parsed.Has("--precision")) {
     const std::string text = parsed.Get("--precision");
-    char* end = nullptr;
-    const long digits = std::strtol(text.c_str(), &end, 10);
-    if (text.empty() || *end != '\0' || digits < 1 || digits > 17) {
+    int digits = 0;
+    if (!ParseInteger(text, 1, 17, &digits)) {
       std::cerr << "anyrig bvh convert: --precision must be an integer 1..17, got '" << text
                 << "'\n";
       return kExitUsage;
     }
-    write.precision = static_cast<int>(digits);
+    write.precision = digits;
   }
   std::optional<double> fps;
   if (parsed.Has("--fps")) {
     const std::string text = parsed.Get("--fps");
-    char* end = nullptr;
-    const double v = std::strtod(text.c_str(), &end);
-    if (text.empty() || *end != '\0' || !std::isfinite(v) || v <= 0.0 || v > 10000.0) {
+    double v = 0;
+    if (!ParseNumber(text, &v) || v <= 0.0 || v > 10000.0) {
       std::cerr << "anyrig bvh convert: --fps must be a positive number up to 10000, got '" << text
                 << "'\n";
       return kExitUsage;
@@ -601,9 +599,8 @@ int RunProfileCommand(const std::vector<std::string>& args) {
   }
   if (parsed.Has("--cm-per-unit")) {
     const std::string text = parsed.Get("--cm-per-unit");
-    char* end = nullptr;
-    const double cm = std::strtod(text.c_str(), &end);
-    if (text.empty() || *end != '\0' || !std::isfinite(cm) || cm <= 0.0) {
+    double cm = 0;
+    if (!ParseNumber(text, &cm) || cm <= 0.0) {
       std::cerr << "anyrig bvh profile: --cm-per-unit must be a positive number, got '" << text
                 << "'\n";
       return kExitUsage;
@@ -612,9 +609,8 @@ int RunProfileCommand(const std::vector<std::string>& args) {
   }
   if (parsed.Has("--reference-frame")) {
     const std::string text = parsed.Get("--reference-frame");
-    char* end = nullptr;
-    const long frame = std::strtol(text.c_str(), &end, 10);
-    if (text.empty() || *end != '\0' || frame < 0 || frame > 1000000000L) {
+    int frame = 0;
+    if (!ParseInteger(text, 0, 1000000000, &frame)) {
       std::cerr << "anyrig bvh profile: --reference-frame must be a frame number, got '" << text
                 << "'\n";
       return kExitUsage;

@@ -45,35 +45,31 @@ struct Session {
   std::unique_ptr<MotionCodec> codec;
 };
 
-// Loads the encoder and the model named by --model; prints why on failure.
-bool Open(const ParsedArgs& p, const std::string& who, Session* s) {
+// Loads the encoder and the model named by --model: 0, or the exit code after printing why
+// (a bad --threads is a usage error, a model that does not load an input error).
+int Open(const ParsedArgs& p, const std::string& who, Session* s) {
   int threads = 2;
   if (p.Has("--threads")) {
-    try {
-      threads = std::stoi(p.Get("--threads"));
-    } catch (const std::exception&) {
-      threads = 0;
-    }
-    if (threads < 1) {
+    if (!anyrig::app::ParseInteger(p.Get("--threads"), 1, 1024, &threads)) {
       std::cerr << who << ": --threads needs a positive integer\n";
-      return false;
+      return kExitUsage;
     }
   }
   anyrig::text::SetTorchThreads(threads);
   auto encoder = anyrig::text::SentenceEncoder::Load(anyrig::text::DefaultWeightsPath());
   if (!encoder.ok()) {
     std::cerr << who << ": sentence encoder: " << encoder.status().message() << "\n";
-    return false;
+    return kExitInput;
   }
   s->encoder = std::move(encoder).value();
   auto codec = MotionCodec::Load(p.Get("--model", anyrig::train::DefaultTokenizerPath()),
                                  s->encoder.get(), p.Get("--profiles"));
   if (!codec.ok()) {
     std::cerr << who << ": " << codec.status().message() << "\n";
-    return false;
+    return kExitInput;
   }
   s->codec = std::move(codec).value();
-  return true;
+  return 0;
 }
 
 bool Parse(const std::vector<std::string>& args, size_t first, const std::vector<OptionSpec>& specs,
@@ -162,7 +158,7 @@ int RunTokenize(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   Session s;
-  if (!Open(p, "anyrig tokenize", &s)) return kExitInput;
+  if (const int e = Open(p, "anyrig tokenize", &s)) return e;
   anyrig::train::TokensFile file = EmptyTokensFile(*s.codec);
   if (!manifest) {
     auto clip = s.codec->PrepareClip(p.positional[0]);
@@ -203,12 +199,7 @@ int RunTokenize(const std::vector<std::string>& args) {
   // Progress survives a kill in OUT.partial (written atomically every 20 s); --resume reads it.
   const std::string partial = out + ".partial";
   double save_every = 20;
-  try {
-    size_t used = 0;
-    const std::string v = p.Get("--save-every", "20");
-    save_every = std::stod(v, &used);
-    if (used != v.size() || save_every < 0) throw std::invalid_argument(v);
-  } catch (const std::exception&) {
+  if (!anyrig::app::ParseNumber(p.Get("--save-every", "20"), &save_every) || save_every < 0) {
     std::cerr << "anyrig tokenize: --save-every needs seconds >= 0, got '" << p.Get("--save-every") << "'\n";
     return kExitUsage;
   }
@@ -313,7 +304,7 @@ int RunDetokenize(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   Session s;
-  if (!Open(p, "anyrig detokenize", &s)) return kExitInput;
+  if (const int e = Open(p, "anyrig detokenize", &s)) return e;
   if (file->model_hash != s.codec->model_hash()) {
     std::cerr << "anyrig detokenize: " << p.positional[0] << " was made by another model (hash "
               << file->model_hash << ", this model " << s.codec->model_hash()
@@ -327,12 +318,7 @@ int RunDetokenize(const std::vector<std::string>& args) {
   }
   double fps = clip->fps;
   if (p.Has("--fps")) {
-    try {
-      fps = std::stod(p.Get("--fps"));
-    } catch (const std::exception&) {
-      fps = 0;
-    }
-    if (!(fps > 0 && fps <= 1000)) {
+    if (!anyrig::app::ParseNumber(p.Get("--fps"), &fps) || !(fps > 0 && fps <= 1000)) {
       std::cerr << "anyrig detokenize: --fps needs a number in (0, 1000]\n";
       return kExitUsage;
     }
@@ -356,7 +342,7 @@ int RunReconstruct(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   Session s;
-  if (!Open(p, "anyrig reconstruct", &s)) return kExitInput;
+  if (const int e = Open(p, "anyrig reconstruct", &s)) return e;
   auto clip = s.codec->PrepareClip(p.positional[0]);
   if (!clip.ok()) {
     std::cerr << "anyrig reconstruct: " << clip.status().message() << "\n";
@@ -380,7 +366,7 @@ int RunRetarget(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   Session s;
-  if (!Open(p, "anyrig retarget", &s)) return kExitInput;
+  if (const int e = Open(p, "anyrig retarget", &s)) return e;
   auto clip = s.codec->PrepareClip(p.positional[0]);
   if (!clip.ok()) {
     std::cerr << "anyrig retarget: " << clip.status().message() << "\n";

@@ -92,13 +92,10 @@ int RunEval(const std::vector<std::string>& args) {
     return 0;
   }
   int threads = 2, max_clips = 1 << 30;
-  try {
-    if (p->Has("--threads")) threads = std::stoi(p->Get("--threads"));
-    if (p->Has("--max-clips")) max_clips = std::stoi(p->Get("--max-clips"));
-  } catch (const std::exception&) {
-    threads = 0;
-  }
-  if (threads < 1 || max_clips < 1) {
+  const auto positive = [&](const std::string& name, int* out) {
+    return !p->Has(name) || anyrig::app::ParseInteger(p->Get(name), 1, 1 << 30, out);
+  };
+  if (!positive("--threads", &threads) || !positive("--max-clips", &max_clips)) {
     std::cerr << "anyrig eval tokenizer: --threads and --max-clips need positive integers\n";
     return kExitUsage;
   }

@@ -204,14 +204,9 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
   }
   int seeds = 8, threads = 2;
   double seconds = 4;
-  try {
-    seeds = std::stoi(p->Get("--seeds", "8"));
-    threads = std::stoi(p->Get("--threads", "2"));
-    seconds = std::stod(p->Get("--seconds", "4"));
-  } catch (const std::exception&) {
-    seeds = 0;
-  }
-  if (seeds < 1 || threads < 1 || !(seconds > 0 && seconds <= 60)) {
+  if (!ParseInteger(p->Get("--seeds", "8"), 1, 1 << 20, &seeds) ||
+      !ParseInteger(p->Get("--threads", "2"), 1, 1024, &threads) ||
+      !ParseNumber(p->Get("--seconds", "4"), &seconds) || !(seconds > 0 && seconds <= 60)) {
     std::cerr << who << ": --seeds and --threads need positive integers, --seconds (0, 60]\n";
     return kExitUsage;
   }
@@ -360,13 +355,8 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
   }
   if (p->Has("--metrics")) {
     int repeats = 3, steps = 1500;
-    try {
-      repeats = std::stoi(p->Get("--repeats", "3"));
-      steps = std::stoi(p->Get("--evaluator-steps", "1500"));
-    } catch (const std::exception&) {
-      repeats = 0;
-    }
-    if (repeats < 1 || steps < 1) {
+    if (!ParseInteger(p->Get("--repeats", "3"), 1, 1 << 20, &repeats) ||
+        !ParseInteger(p->Get("--evaluator-steps", "1500"), 1, 1 << 30, &steps)) {
       std::cerr << who << ": --repeats and --evaluator-steps need positive integers\n";
       return kExitUsage;
     }

@@ -19,6 +19,7 @@ namespace {
 using anyrig::Result;
 using anyrig::Status;
 using anyrig::app::OptionSpec;
+using anyrig::app::ParseNumber;
 using anyrig::app::ParsedArgs;
 
 constexpr int kExitInput = 1, kExitUsage = 2;
@@ -58,16 +59,6 @@ std::string Trim(const std::string& s) {
   const size_t a = s.find_first_not_of(" \t\r\n");
   if (a == std::string::npos) return "";
   return s.substr(a, s.find_last_not_of(" \t\r\n") - a + 1);
-}
-
-bool ParseNumber(const std::string& text, double* out) {
-  try {
-    size_t used = 0;
-    *out = std::stod(text, &used);
-    return used == text.size() && std::isfinite(*out);
-  } catch (const std::exception&) {
-    return false;
-  }
 }
 
 // Checks what can be checked before any model is loaded: text, seconds, rig readable.

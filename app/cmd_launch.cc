@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "app/cli_args.h"
 #include "app/command.h"
 
 namespace anyrig::app {
@@ -53,19 +54,6 @@ std::string SelfPath() {
   return n > 0 ? std::string(buffer, n) : "anyrig";
 }
 
-bool ParseCount(const std::string& text, int lo, int hi, int* out) {
-  try {
-    size_t used = 0;
-    const long v = std::stol(text, &used);
-    if (used == text.size() && v >= lo && v <= hi) {
-      *out = static_cast<int>(v);
-      return true;
-    }
-  } catch (const std::exception&) {
-  }
-  return false;
-}
-
 int RunLaunch(const std::vector<std::string>& args) {
   int nproc = 0, port = 0;
   size_t i = 1;
@@ -73,8 +61,8 @@ int RunLaunch(const std::vector<std::string>& args) {
     const std::string& a = args[i];
     if (a == "--help" || a == "-h") return Usage(std::cout, 0);
     if ((a == "--nproc" || a == "--master-port") && i + 1 < args.size()) {
-      const bool ok = a == "--nproc" ? ParseCount(args[i + 1], 1, 256, &nproc)
-                                     : ParseCount(args[i + 1], 1, 65535, &port);
+      const bool ok = a == "--nproc" ? ParseInteger(args[i + 1], 1, 256, &nproc)
+                                     : ParseInteger(args[i + 1], 1, 65535, &port);
       if (!ok) {
         std::cerr << "anyrig launch: " << a << " got '" << args[i + 1] << "'\n";
         return kExitUsage;

@@ -80,12 +80,9 @@ int RunRender(const std::vector<std::string>& args) {
   }
   if (parsed->Has("--sheet")) {
     const std::string text = parsed->Get("--sheet");
-    char* end = nullptr;
-    const long n = std::strtol(text.c_str(), &end, 10);
-    if (text.empty() || *end != '\0' || n < 1 || n > 64) {
+    if (!ParseInteger(text, 1, 64, &options.sheet_frames)) {
       return usage_error(Status::Error("--sheet: expected 1..64, got '" + text + "'"));
     }
-    options.sheet_frames = static_cast<int>(n);
   }
   if (parsed->Has("--view")) {
     auto view = render::ParseView(parsed->Get("--view"));

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "app/cli_args.h"
 #include "app/command.h"
 #include "text/sentence_encoder.h"
 #include "text/tfjs_converter.h"
@@ -43,15 +44,7 @@ struct Options {
 // Parses argv after "text VERB"; returns false (after printing why) on a bad option.
 bool ParseOptions(const std::vector<std::string>& args, size_t first, Options* options) {
   auto positive = [](const std::string& flag, const std::string& value, int* out) {
-    try {
-      size_t used = 0;
-      const int v = std::stoi(value, &used);
-      if (used == value.size() && v > 0) {
-        *out = v;
-        return true;
-      }
-    } catch (const std::exception&) {
-    }
+    if (anyrig::app::ParseInteger(value, 1, 1 << 30, out)) return true;
     std::cerr << "anyrig text: " << flag << " needs a positive integer, got '" << value << "'\n";
     return false;
   };

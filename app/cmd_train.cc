@@ -1,5 +1,6 @@
 // `anyrig train|finetune tokenizer|generator` and `anyrig model info|export`: the training
 // loops (one option set for all four) and model sizes.
+#include <climits>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -31,29 +32,18 @@ using anyrig::app::ParsedArgs;
 constexpr int kExitInput = 1, kExitUsage = 2;
 
 bool ParseInt(const ParsedArgs& p, const std::string& name, long long lo, long long* out) {
-  if (!p.Has(name)) return true;
-  try {
-    size_t used = 0;
-    const std::string v = p.Get(name);
-    const long long x = std::stoll(v, &used);
-    if (used == v.size() && x >= lo) {
-      *out = x;
-      return true;
-    }
-  } catch (const std::exception&) {
-  }
+  if (!p.Has(name) || anyrig::app::ParseInteger(p.Get(name), lo, LLONG_MAX, out)) return true;
   std::cerr << "anyrig: " << name << " needs an integer >= " << lo << ", got '" << p.Get(name) << "'\n";
   return false;
 }
 
 bool ParsePositive(const ParsedArgs& p, const std::string& who, const std::string& name,
                    double* out) {
+  double v = 0;
   if (!p.Has(name)) return true;
-  try {
-    size_t used = 0;
-    *out = std::stod(p.Get(name), &used);
-    if (used == p.Get(name).size() && *out > 0) return true;
-  } catch (const std::exception&) {
+  if (anyrig::app::ParseNumber(p.Get(name), &v) && v > 0) {
+    *out = v;
+    return true;
   }
   std::cerr << who << ": " << name << " needs a positive number, got '" << p.Get(name) << "'\n";
   return false;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <climits>
 #include <sstream>
 
 namespace anyrig::app {
@@ -41,6 +42,30 @@ TEST(CliArgsTest, ErrorsNameTheOption) {
   std::ostringstream out;
   PrintOptions(out, kSpecs);
   EXPECT_NE(out.str().find("-o, --output OUT"), std::string::npos);
+}
+
+TEST(CliArgsTest, NumbersMustBeWholeAndInRange) {
+  double x = -1;
+  EXPECT_TRUE(ParseNumber("2.5", &x));
+  EXPECT_EQ(x, 2.5);
+  EXPECT_TRUE(ParseNumber("-3e2", &x));
+  EXPECT_EQ(x, -300);
+  for (const char* bad : {"", "30fps", " 3", "3 ", "nan", "inf", "1e999", "0x"}) {
+    x = 7;
+    EXPECT_FALSE(ParseNumber(bad, &x)) << bad;
+    EXPECT_EQ(x, 7) << "left alone on failure: " << bad;
+  }
+  int n = -1;
+  EXPECT_TRUE(ParseInteger("12", 1, 64, &n));
+  EXPECT_EQ(n, 12);
+  for (const char* bad : {"", "2x", "2.0", " 2", "0", "65", "99999999999999999999"}) {
+    n = 7;
+    EXPECT_FALSE(ParseInteger(bad, 1, 64, &n)) << bad;
+    EXPECT_EQ(n, 7) << bad;
+  }
+  long long big = 0;
+  EXPECT_TRUE(ParseInteger("9000000000", 0LL, LLONG_MAX, &big));
+  EXPECT_EQ(big, 9000000000LL);
 }
 
 }  // namespace

@@ -78,6 +78,9 @@ TEST_F(CmdCodecTest, HelpAndUsageErrors) {
       {{"detokenize", dir_.File("t.h5"), "-o", dir_.File("o.bvh")},
        "needs TOKENS.h5, --rig and -o"},
       {{"retarget", walk, "-o", dir_.File("o.bvh")}, "needs SRC.bvh, --rig TARGET.bvh and -o"},
+      // half a number is no number
+      {{"reconstruct", walk, "-o", dir_.File("o.bvh"), "--threads", "2x"},
+       "--threads needs a positive integer"},
   };
   for (const Case& c : cases) {
     const RunResult r = Run(c.args, false);
