@@ -17,8 +17,11 @@ Result<Motion> ResampleMotion(const Motion& motion, double fps) {
   out.num_joints = motion.num_joints;
   if (motion.num_frames == 0) return out;
   const double ratio = motion.fps / fps;  // source frames per target frame
-  // Count with a small slack so a last frame that coincides exactly is not lost to rounding.
-  out.num_frames = static_cast<int>(std::floor((motion.num_frames - 1) / ratio + 1e-9)) + 1;
+  // Count with a slack of 1% of a target frame: a BVH frame time is printed to a few digits
+  // (CMU's 0.008333 reads as 120.005 fps), so the source's duration can fall a hair short of
+  // its last target frame, which would otherwise be dropped (343 frames at 120 -> 20 fps -> 120
+  // came back as 337). That frame holds the source's last frame.
+  out.num_frames = static_cast<int>(std::floor((motion.num_frames - 1) / ratio + 1e-2)) + 1;
   const int j_count = motion.num_joints;
   out.rotations.resize(static_cast<size_t>(out.num_frames) * j_count);
   out.translations.resize(out.rotations.size());

@@ -22,7 +22,7 @@
 namespace anyrig::train {
 namespace {
 
-constexpr int kCacheVersion = 2;  // 2: End Sites
+constexpr int kCacheVersion = 3;  // 2: End Sites; 3: resampling keeps a last frame 1% short
 
 std::string Join(const std::vector<std::string>& v) {
   std::string out;

@@ -38,6 +38,20 @@ TEST(ResampleTest, DownsamplingByAnIntegerRatioKeepsFramesExactly) {
   }
 }
 
+TEST(ResampleTest, AFrameTimePrintedToSixDigitsLosesNoFrame) {
+  // CMU's "Frame Time: 0.008333" is 120.005 fps: 343 frames are 56.998 frames at 20 fps
+  const Motion m = Ramp(343, 1.0 / 0.008333);
+  auto twenty = ResampleMotion(m, 20);
+  ASSERT_TRUE(twenty.ok());
+  EXPECT_EQ(twenty->num_frames, 58);
+  EXPECT_EQ(twenty->translation(57, 0), m.translation(342, 0)) << "the last frame held";
+  auto back = ResampleMotion(*twenty, m.fps);
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(back->num_frames, 343);
+  // 1.5% of a frame short is a frame short
+  EXPECT_EQ(ResampleMotion(Ramp(31, 30.0 * 1.015), 20)->num_frames, 20);
+}
+
 TEST(ResampleTest, NonIntegerRatiosAreExactWhereFramesCoincide) {
   // 24 -> 20: every 6th source frame coincides with every 5th target frame.
   const Motion m = Ramp(25, 24);
