@@ -345,7 +345,10 @@ TEST_F(CmdBvhTest, ConvertResamplesToFps) {
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_NEAR(b->motion.fps, 20.0, 1e-6);
   const double duration = (a->motion.num_frames - 1) / a->motion.fps;
-  EXPECT_EQ(b->motion.num_frames, static_cast<int>(std::floor(duration * 20 + 1e-6)) + 1);
+  // every frame within the duration, and a last one 1% of a frame short of it (skeleton/resample.h):
+  // the CMU walk's 343 frames at 1 / 0.008333 fps are 56.998 frames at 20 fps
+  EXPECT_EQ(b->motion.num_frames, static_cast<int>(std::floor(duration * 20 + 1e-2)) + 1);
+  EXPECT_EQ(b->motion.num_frames, 58);
 }
 
 TEST_F(CmdBvhTest, MotionOptionsRejectARigWithoutFrames) {

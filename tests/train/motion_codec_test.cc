@@ -132,9 +132,10 @@ ScopedTempDir* MotionCodecTest::dir_ = nullptr;
 MotionCodec* MotionCodecTest::codec_ = nullptr;
 
 TEST_F(MotionCodecTest, TokensOfLongAndShortClips) {
-  // accad: 183 frames at 30 fps -> 122 at 20 fps, many windows of 16; the snake: 17 frames.
+  // accad: 183 frames at 30 fps -> 122 at 20 fps, many windows of 16; the snake: 17 frames;
+  // the CMU walk: 343 frames at 120 fps (a frame time of 0.008333) -> 58.
   for (const auto& [name, frames] : std::vector<std::pair<std::string, int>>{
-           {"human_accad_walk.bvh", 122}, {"snake_walk.bvh", 17}, {"human_cmu_walk.bvh", 57}}) {
+           {"human_accad_walk.bvh", 122}, {"snake_walk.bvh", 17}, {"human_cmu_walk.bvh", 58}}) {
     const PreparedClip clip = Clip(name);
     ASSERT_EQ(clip.features.features.num_frames, frames) << name;
     auto tokens = codec_->Tokenize(clip);
