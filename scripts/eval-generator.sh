@@ -5,12 +5,12 @@
 # data path gives in-place creature loops (source loop | with root travel | generated).
 # With METRICS=1 it also trains the text-motion evaluator and scores the test split
 # (R-precision, FID, MM-Dist, diversity, multimodality; about 10 minutes on 2 cores).
-#   [METRICS=1] bash scripts/eval-generator.sh [GENERATOR] [TOKENIZER]
+#   [METRICS=1] bash scripts/eval-generator.sh [GENERATOR] [TOKENIZER]   (ANYRIG_BUILD_DIR: the build folder, default build)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 GEN="${1:-models/generator.h5}"
 TOK="${2:-models/tokenizer.h5}"
-A=build/app/anyrig
+A="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
 [ -x "$A" ] || bash scripts/build.sh
 DATA=../shared/data
 OUT=results/generator

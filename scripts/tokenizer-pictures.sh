@@ -2,11 +2,11 @@
 # Pictures of the tokenizer for results/: a contact sheet and a video of a source clip, its
 # reconstruction through the tokens and retargets across species (human <-> fox, human ->
 # spider), made with the shipped model (or MODEL) and `anyrig render`.
-#   bash scripts/tokenizer-pictures.sh [MODEL]
+#   bash scripts/tokenizer-pictures.sh [MODEL]      (ANYRIG_BUILD_DIR: the build folder, default build)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MODEL="${1:-models/tokenizer.h5}"
-A=build/app/anyrig
+A="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
 [ -x "$A" ] || bash scripts/build.sh
 OUT=results/tokenizer
 mkdir -p "$OUT"
