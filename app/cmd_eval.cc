@@ -218,8 +218,9 @@ int RunEval(const std::vector<std::string>& args) {
         << ", cross (a joint inserted in every limb bone, joints renamed) " << F(cross / retargeted, 2)
         << "; relative to the root in each frame: internal " << F(internal_local / retargeted, 2)
         << ", cross " << F(cross_local / retargeted, 2) << "\n"
-        << "\nThe cross variant matches no rig profile, so its reference pose is its rest pose "
-        << "(as for a user's unprofiled rig); the internal one keeps the source's profile. Cross "
+        << "\nThe cross variant matches no rig profile, so it gets the reference pose of a user's "
+        << "unprofiled rig: its rest pose where plausible, else frame 0 (Bandai's rest pose lays the "
+        << "bones along X, so frame 0); the internal one keeps the source's profile. Cross "
         << "with the source's reference pose carried over (inserted joints at rest): "
         << F(cross_carried / retargeted, 2) << ", relative to the root "
         << F(cross_carried_local / retargeted, 2) << "\n";

@@ -53,6 +53,11 @@ TEST(EvaluationTest, TheInsertRenameVariantReplaysTheSourceMotion) {
           << v.skeleton.names[k] << " frame " << t;
     }
   }
+  // it matches no profile, so it gets an unprofiled rig's reference: Bandai's rest pose lays
+  // the bones along X (implausible), so frame 0 of the clip
+  auto canonical = MakeCanonicalRig(v.skeleton, v.motion, DefaultRigProfile());
+  ASSERT_TRUE(canonical.ok()) << canonical.status().message();
+  EXPECT_EQ(canonical->reference_source, "frame 0");
   const RigVariant lengths = MakeBoneLengthVariant(bvh.skeleton, bvh.motion, 3);
   ASSERT_EQ(static_cast<int>(lengths.source_joint.size()), J);
   for (int j = 0; j < J; ++j) EXPECT_EQ(lengths.source_joint[j], j);
