@@ -44,6 +44,18 @@ double LowPercentile(const Skeleton& s, const Motion& m) {
   return low[k];
 }
 
+// Raw F_m frames [T, J, 26] of `base` -> the motion they describe (frame 0 at the origin).
+Result<Motion> FeaturesToMotion(const CorpusRig& base, const torch::Tensor& frames, double fps) {
+  const torch::Tensor f = frames.to(torch::kFloat).contiguous();
+  DynamicFeatures in;
+  in.Reset(static_cast<int>(f.size(0)), static_cast<int>(f.size(1)), kDynamicFeatureDim, fps);
+  std::copy(f.data_ptr<float>(), f.data_ptr<float>() + in.values.size(), in.values.begin());
+  auto motion = OutputToMotion(base.skeleton, DynamicToOutput(in));
+  if (!motion.ok()) return motion.status().WithPrefix(base.name);
+  motion->fps = fps;
+  return motion;
+}
+
 // Sentence -> embedding: the corpus rigs' own, and each new sentence embedded alone, so a
 // variant's embeddings never depend on what else was embedded in one batch (a resumed run,
 // whose corpus comes from the cache, must build the same variants bit for bit).
@@ -193,17 +205,12 @@ Result<VariantRig> MakeVariant(const CorpusRig& base, int base_index, int k, uin
 // at the root (so the re-based rig faces as the base does), rest offsets.
 Result<Pose> FramePose(const CorpusRig& base, const CorpusClip& clip, int frame,
                        const Skeleton& shape, const std::vector<int>& source_of) {
-  const int J = base.skeleton.num_joints();
-  DynamicFeatures one;
-  one.Reset(1, J, kDynamicFeatureDim, 20);
-  const torch::Tensor f = clip.features[frame].to(torch::kFloat).contiguous();
-  std::copy(f.data_ptr<float>(), f.data_ptr<float>() + one.values.size(), one.values.begin());
-  auto motion = OutputToMotion(base.skeleton, DynamicToOutput(one));
+  // one frame: its frame rate does not enter its pose
+  auto motion = FeaturesToMotion(base, clip.features.narrow(0, frame, 1), 20);
   if (!motion.ok()) return motion.status().WithPrefix(clip.file);
   Pose pose = RestPose(shape);
   for (int k = 1; k < shape.num_joints(); ++k) {
-    const int j = source_of.empty() ? k : source_of[k];
-    if (j >= 0) pose.rotations[k] = motion->rotation(0, j);
+    if (source_of[k] >= 0) pose.rotations[k] = motion->rotation(0, source_of[k]);
   }
   return pose;
 }
@@ -305,18 +312,13 @@ Result<torch::Tensor> VariantFeatures(const CorpusRig& base, const VariantRig& v
     return Status::Error(base.name + ": windows of shape " + std::to_string(windows.dim()) +
                          "-D do not fit the rig");
   }
-  const torch::Tensor src = windows.to(torch::kFloat).contiguous();
   const int VJ = vs.num_joints();
   torch::Tensor result = torch::empty({B, T, VJ, kDynamicFeatureDim}, torch::kFloat);
   FeatureExtractor extractor(options);
-  DynamicFeatures in, out;
+  DynamicFeatures out;
   for (int64_t b = 0; b < B; ++b) {
-    in.Reset(static_cast<int>(T), static_cast<int>(J), kDynamicFeatureDim, fps);
-    const float* p = src[b].data_ptr<float>();
-    std::copy(p, p + in.values.size(), in.values.begin());
-    auto motion = OutputToMotion(s, DynamicToOutput(in));
-    if (!motion.ok()) return motion.status().WithPrefix(base.name);
-    motion->fps = fps;
+    auto motion = FeaturesToMotion(base, windows[b], fps);
+    if (!motion.ok()) return motion.status();
     Motion m = Motion::RestPose(vs, static_cast<int>(T), fps);
     for (int t = 0; t < T; ++t) {
       for (int k = 0; k < VJ; ++k) {
