@@ -200,23 +200,28 @@ Result<VariantRig> MakeVariant(const CorpusRig& base, int base_index, int k, uin
   return v;
 }
 
-// Frame `frame` of corpus clip `clip` (on `base`) as a reference pose of `shape` (base itself
-// or one of its shape variants): the base's local rotations, identity at inserted joints and
-// at the root (so the re-based rig faces as the base does), rest offsets.
-Result<Pose> FramePose(const CorpusRig& base, const CorpusClip& clip, int frame,
-                       const Skeleton& shape, const std::vector<int>& source_of) {
-  // one frame: its frame rate does not enter its pose
-  auto motion = FeaturesToMotion(base, clip.features.narrow(0, frame, 1), 20);
-  if (!motion.ok()) return motion.status().WithPrefix(clip.file);
-  Pose pose = RestPose(shape);
-  for (int k = 1; k < shape.num_joints(); ++k) {
-    if (source_of[k] >= 0) pose.rotations[k] = motion->rotation(0, source_of[k]);
+// A motion of `base` -> the same local rotations on a shape variant: the root path scaled by
+// root_scale, animated translations by length_scale, inserted joints at rest.
+Motion CarryOntoShape(const CorpusRig& base, const VariantRig& shape, const Skeleton& vs,
+                      const Motion& motion) {
+  const Skeleton& s = base.skeleton;
+  Motion m = Motion::RestPose(vs, motion.num_frames, motion.fps);
+  for (int t = 0; t < motion.num_frames; ++t) {
+    for (int k = 0; k < vs.num_joints(); ++k) {
+      const int j = shape.source_of[k];
+      if (j < 0) continue;  // an inserted joint stays at rest
+      m.rotation(t, k) = motion.rotation(t, j);
+      m.translation(t, k) =
+          k == 0 ? Eigen::Vector3d(motion.translation(t, 0) * shape.root_scale)
+                 : Eigen::Vector3d(vs.offsets[k] +
+                                   (motion.translation(t, j) - s.offsets[j]) / shape.length_scale);
+    }
   }
-  return pose;
+  return m;
 }
 
-// Reference-pose variant i of `base`: `shape` (or the base) re-based onto a frame of one of
-// `clips` (the rig's own), then scaled to height 1 as canonical form scales a rig.
+// Reference-pose variant i of `base`: `shape` (or the base) in the canonical form an
+// unprofiled rig gets with a frame of one of `clips` (the rig's own) as its reference pose.
 Result<VariantRig> MakeReferenceVariant(const CorpusRig& base, int base_index, int i,
                                         const VariantRig* shape, const Corpus& corpus,
                                         const std::vector<int>& clips, uint64_t seed,
@@ -225,7 +230,9 @@ Result<VariantRig> MakeReferenceVariant(const CorpusRig& base, int base_index, i
   std::mt19937_64 rng(Fnv1a(base.key, seed * 1000003ULL + 7777ULL + static_cast<uint64_t>(i)));
   const CorpusClip& clip =
       corpus.clips[clips[std::uniform_int_distribution<size_t>(0, clips.size() - 1)(rng)]];
-  const int frame = std::uniform_int_distribution<int>(0, clip.frames() - 1)(rng);
+  const bool first = std::uniform_real_distribution<double>(0, 1)(rng) < 0.5;
+  const int any = std::uniform_int_distribution<int>(0, clip.frames() - 1)(rng);
+  const int frame = first ? 0 : any;
   VariantRig v;
   if (shape != nullptr) {
     v = *shape;
@@ -234,23 +241,32 @@ Result<VariantRig> MakeReferenceVariant(const CorpusRig& base, int base_index, i
     v.rig = base;
     for (int j = 0; j < base.skeleton.num_joints(); ++j) v.source_of.push_back(j);
   }
-  const Skeleton& before = v.rig.skeleton;
-  auto pose = FramePose(base, clip, frame, before, v.source_of);
-  if (!pose.ok()) return pose.status();
-  auto rebased = RebasedRig::Create(before, *pose);
-  if (!rebased.ok()) return rebased.status().WithPrefix(base.name + " reference variant");
-  Skeleton out = rebased->rebased();
-  double low, extent;
-  RestExtent(out, &low, &extent);
-  v.reference_scale = extent > 1e-9 ? 1.0 / extent : 1.0;
-  for (Eigen::Vector3d& o : out.offsets) o *= v.reference_scale;
-  for (EndSite& e : out.end_sites) e.offset *= v.reference_scale;
-  v.rebase = std::move(rebased).value();
-  v.rig.skeleton = std::move(out);
+  const Skeleton shape_rig = v.rig.skeleton;
+  // one frame: its frame rate does not enter its pose
+  auto motion = FeaturesToMotion(base, clip.features.narrow(0, frame, 1), 20);
+  if (!motion.ok()) return motion.status().WithPrefix(clip.file);
+  RigProfile unprofiled = DefaultRigProfile();
+  unprofiled.name = base.name + " reference variant " + std::to_string(i);
+  unprofiled.motion_root = shape_rig.names[0];
+  unprofiled.reference_pose.kind = ReferencePoseKind::kFrame;
+  unprofiled.reference_pose.frame = 0;
+  auto canonical =
+      MakeCanonicalRig(shape_rig, CarryOntoShape(base, v, shape_rig, *motion), unprofiled);
+  if (!canonical.ok()) return canonical.status().WithPrefix(clip.file + " frame " + std::to_string(frame));
+  // one frame cannot show which translations are animated: the base's flags hold
+  Skeleton& out = canonical->skeleton;
+  for (int k = 1; k < out.num_joints(); ++k) {
+    if (!v.rig.animated[k] || canonical->animated_translation[k]) continue;
+    canonical->animated_translation[k] = true;
+    out.channels[k].insert(out.channels[k].begin(),
+                           {Channel::kXposition, Channel::kYposition, Channel::kZposition});
+  }
+  v.rig.skeleton = out;
   v.rig.key = base.key + "/reference" + std::to_string(i);
   v.rig.name = base.name + " reference variant " + std::to_string(i) + " (" + clip.file +
                " frame " + std::to_string(frame) + ")";
-  v.rig.height /= v.reference_scale;
+  v.rig.height *= canonical->height;
+  v.reference = std::move(canonical).value();
   Status finished = DescribeVariant(&v, stats, text_dim, embeddings);
   if (!finished.ok()) return finished;
   return v;
@@ -304,37 +320,22 @@ Result<torch::Tensor> VariantFeatures(const CorpusRig& base, const VariantRig& v
                                       const torch::Tensor& windows, double fps,
                                       const FeatureOptions& options) {
   const Skeleton& s = base.skeleton;
-  // the shape variant: the motion is carried onto it first, then re-based and scaled
-  const Skeleton& vs = variant.rebase ? variant.rebase->source() : variant.rig.skeleton;
+  // the shape variant: the motion is carried onto it first, then put in canonical form
+  const Skeleton& vs = variant.reference ? variant.reference->source : variant.rig.skeleton;
   const Skeleton& final_rig = variant.rig.skeleton;
   const int64_t B = windows.size(0), T = windows.size(1), J = windows.size(2);
   if (windows.dim() != 4 || J != s.num_joints() || windows.size(3) != kDynamicFeatureDim) {
     return Status::Error(base.name + ": windows of shape " + std::to_string(windows.dim()) +
                          "-D do not fit the rig");
   }
-  const int VJ = vs.num_joints();
-  torch::Tensor result = torch::empty({B, T, VJ, kDynamicFeatureDim}, torch::kFloat);
+  torch::Tensor result = torch::empty({B, T, final_rig.num_joints(), kDynamicFeatureDim}, torch::kFloat);
   FeatureExtractor extractor(options);
   DynamicFeatures out;
   for (int64_t b = 0; b < B; ++b) {
     auto motion = FeaturesToMotion(base, windows[b], fps);
     if (!motion.ok()) return motion.status();
-    Motion m = Motion::RestPose(vs, static_cast<int>(T), fps);
-    for (int t = 0; t < T; ++t) {
-      for (int k = 0; k < VJ; ++k) {
-        const int j = variant.source_of[k];
-        if (j < 0) continue;  // an inserted joint stays at rest
-        m.rotation(t, k) = motion->rotation(t, j);
-        m.translation(t, k) =
-            k == 0 ? Eigen::Vector3d(motion->translation(t, 0) * variant.root_scale)
-                   : Eigen::Vector3d(vs.offsets[k] +
-                                     (motion->translation(t, j) - s.offsets[j]) / variant.length_scale);
-      }
-    }
-    if (variant.rebase) {
-      m = variant.rebase->ToRebased(m);
-      for (Eigen::Vector3d& p : m.translations) p *= variant.reference_scale;
-    }
+    Motion m = CarryOntoShape(base, variant, vs, *motion);
+    if (variant.reference) m = ToCanonical(*variant.reference, m, 0.0);
     const double shift = LowPercentile(s, *motion) - LowPercentile(final_rig, m);
     for (int t = 0; t < T; ++t) m.translation(t, 0).y() += shift;
     Status e = extractor.Extract(final_rig, m, &out);

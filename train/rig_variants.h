@@ -14,12 +14,15 @@
 // test clips; its inserted variant (every limb bone split in the middle, every name
 // converted) is one member of this distribution among many thousands.
 //
-// Reference-pose variants (train.reference_variants): a rig whose reference pose is not the
-// one canonical form pinned for its base (a user's unprofiled rig is referenced to its BVH
-// rest pose or its frame 0) carries the same motion as other local rotations and other
-// offsets. Each such variant is shape variant k % rig_variants (or the base itself) re-based
-// (skeleton/rest_pose.h) onto a pose from a training frame of its rig, root rotation taken
-// out so it faces the same way, and scaled back to height 1, so encoding on one reference and
+// Reference-pose variants (train.reference_variants): a rig that matches no profile (a user's
+// rig, the benchmark's cross variant) is referenced to its BVH rest pose where plausible, else
+// to its frame 0, with its axes detected from that pose (up from the legs, facing from the
+// sides) and its height measured in it. Training rigs are referenced to a pinned standing pose.
+// Each reference-pose variant is shape variant k % rig_variants (or the base itself) put
+// through that same unprofiled path: MakeCanonicalRig with the reference pose taken from a
+// training frame of its rig (frame 0 of a clip half of the time, as a user's clip gives it,
+// else any frame), root rotation included. So the same world motion arrives as other local
+// rotations, other offsets, another facing and another scale, and encoding on one reference and
 // decoding on another is in the loss too.
 #pragma once
 
@@ -33,7 +36,7 @@
 
 #include "skeleton/feature_stats.h"
 #include "skeleton/features.h"
-#include "skeleton/rest_pose.h"
+#include "skeleton/canonical.h"
 #include "skeleton/status.h"
 #include "tokenizer/rig_tensors.h"
 #include "train/corpus.h"
@@ -51,10 +54,9 @@ struct VariantRig {
   std::vector<int> source_of;     // [J'] joint of the base rig, -1 for an inserted joint
   double length_scale = 1;        // divides every length (the variant's height back to 1)
   double root_scale = 1;          // the root path's factor (rest root height ratio)
-  // Reference-pose variants: the shape variant (rebase->source()) re-based onto another
-  // reference pose, then every length multiplied by reference_scale (height back to 1).
-  std::optional<RebasedRig> rebase;
-  double reference_scale = 1;
+  // Reference-pose variants: canonical form of the shape variant (reference->source) with a
+  // frame of its motion as the reference pose; rig.skeleton is reference->skeleton.
+  std::optional<CanonicalRig> reference;
 };
 
 // `per_rig` shape variants of every corpus rig, then `reference_per_rig` reference-pose
@@ -69,8 +71,8 @@ Result<std::vector<std::vector<VariantRig>>> MakeVariantRigs(
 
 // Raw F_m windows [b, T, J, 26] of `base` at `fps` -> the same motion on `variant`:
 // [b, T, J', 26].
-// The root keeps its path scaled by root_scale (a reference-pose variant: then re-based and
-// every length scaled), then each window is shifted vertically so its lowest points (5th
+// The root keeps its path scaled by root_scale (a reference-pose variant: then put in its
+// canonical form), then each window is shifted vertically so its lowest points (5th
 // percentile over frames) stand where the base window's do.
 Result<torch::Tensor> VariantFeatures(const CorpusRig& base, const VariantRig& variant,
                                       const torch::Tensor& windows, double fps,

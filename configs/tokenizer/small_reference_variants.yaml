@@ -1,7 +1,7 @@
 # small, continued with shape and reference-pose variants (train/rig_variants.h): 8 shape
 # variants of every training rig (bone lengths; joints inserted, names converted) and 8
-# reference-pose variants (a shape variant re-based onto a pose from a training frame of the
-# rig, as an unprofiled user rig is referenced to its rest pose or frame 0). 30% of the
+# reference-pose variants (a shape variant in the canonical form an unprofiled user rig gets,
+# referenced to a training frame of the rig: frame 0 of a clip or any frame). 30% of the
 # sub-batches are encoded on one rig and decoded on a variant of it, or the other way round.
 # For `train tokenizer --init-from models/tokenizer.h5`: the model, bottleneck and data
 # sections then come from that model; lr as in small_variants_quarter.yaml.

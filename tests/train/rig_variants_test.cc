@@ -58,7 +58,9 @@ TEST_F(RigVariantsTest, VariantsAreValidRigsOfTheBaseHeightAndFollowTheSeed) {
       EXPECT_EQ(v.tensors.num_joints, s.num_joints());
       const int added = s.num_joints() - base.num_joints();
       EXPECT_EQ(added, static_cast<int>(std::count(v.source_of.begin(), v.source_of.end(), -1)));
-      if (k % 2 == 0) EXPECT_EQ(added, 0) << "bone lengths only";
+      if (k % 2 == 0) {
+        EXPECT_EQ(added, 0) << "bone lengths only";
+      }
       inserted += added;
       for (int j = 0; j < s.num_joints(); ++j) {
         if (v.source_of[j] >= 0 && s.names[j] != base.names[v.source_of[j]]) ++renamed;
@@ -145,7 +147,7 @@ TEST_F(RigVariantsTest, AReferencePoseVariantCarriesTheSameWorldMotionFromAnothe
   FeatureOptions options;
   options.contact_height = data.contact_height;
   options.contact_speed = data.contact_speed;
-  int checked = 0;
+  int checked = 0, moved = 0;
   for (int ci : {testing_support::ClipIndex(corpus, "human_bandai_walk.bvh"),
                  testing_support::ClipIndex(corpus, "fox_walk.bvh")}) {
     const CorpusClip& clip = corpus.clips[ci];
@@ -157,39 +159,54 @@ TEST_F(RigVariantsTest, AReferencePoseVariantCarriesTheSameWorldMotionFromAnothe
     for (int i = 0; i < 2; ++i) {
       const VariantRig& shape = mine[i];
       const VariantRig& v = mine[2 + i];
-      ASSERT_FALSE(shape.rebase.has_value());
-      ASSERT_TRUE(v.rebase.has_value()) << v.rig.name;
+      ASSERT_FALSE(shape.reference.has_value());
+      ASSERT_TRUE(v.reference.has_value()) << v.rig.name;
       const Skeleton& s = v.rig.skeleton;
       EXPECT_TRUE(s.Validate().ok()) << v.rig.name;
-      EXPECT_EQ(s.names, shape.rig.skeleton.names) << "re-based from shape variant " << i;
+      EXPECT_EQ(s.names, shape.rig.skeleton.names) << "from shape variant " << i;
       EXPECT_EQ(v.source_of, shape.source_of);
-      EXPECT_NEAR(VerticalRestExtent(s), 1.0, 1e-9) << v.rig.name;
+      EXPECT_EQ(v.reference->reference_source, "frame 0") << "its reference is a frame, as unprofiled";
+      EXPECT_EQ(v.reference->forward_source, "sides") << v.rig.name;
+      EXPECT_NEAR(VerticalRestExtent(s), 1.0, 1e-6) << v.rig.name;
       EXPECT_EQ(v.rig.text.size(), static_cast<size_t>(s.num_joints()) * 512);
       for (int j = 0; j < s.num_joints(); ++j) {
         EXPECT_EQ(s.offsets[j], (*again)[clip.rig][2 + i].rig.skeleton.offsets[j]) << "seeded";
       }
+      // the rest pose faces +Z: its left side joints lie toward +X (facing comes from the hips
+      // and shoulders; over all pairs, with the arms and legs in a stride, within 25 degrees)
+      const WorldMotion rest = RestPoseWorld(s);
+      Eigen::Vector3d across = Eigen::Vector3d::Zero();
+      for (const auto& [l, r] : FindSidePairs(s)) across += rest.positions[l] - rest.positions[r];
+      across.y() = 0;
+      EXPECT_GT(across.normalized().x(), 0.9) << v.rig.name;
       auto on_shape = VariantFeatures(base, shape, windows, data.fps, options);
       auto on_variant = VariantFeatures(base, v, windows, data.fps, options);
       ASSERT_TRUE(on_shape.ok() && on_variant.ok()) << on_variant.status().message();
-      // world positions in the facing frame: the shape variant's, times the scale
-      const torch::Tensor x = on_variant->narrow(3, kFeatureX, 3);
-      const torch::Tensor xs = on_shape->narrow(3, kFeatureX, 3) * v.reference_scale;
-      const auto horizontal = [](const torch::Tensor& t) {
-        return torch::stack({t.select(3, 0), t.select(3, 2)}, 3);
+      // the same world motion up to a rotation and the scale: every frame's joint-to-joint
+      // distances are the shape variant's divided by the measured height
+      const torch::Tensor x = on_variant->narrow(3, kFeatureX, 3)[0];
+      const torch::Tensor xs = on_shape->narrow(3, kFeatureX, 3)[0] / v.reference->height;
+      const auto distances = [](const torch::Tensor& p) {  // [T, J, 3] -> [T, J, J]
+        return (p.unsqueeze(2) - p.unsqueeze(1)).norm(2, 3);
       };
-      EXPECT_LT((horizontal(x) - horizontal(xs)).abs().max().item<double>(), 1e-4) << v.rig.name;
-      const auto above_root = [](const torch::Tensor& t) {
-        return t.select(3, 1) - t.select(3, 1).select(2, 0).unsqueeze(2);
-      };
-      EXPECT_LT((above_root(x) - above_root(xs)).abs().max().item<double>(), 1e-4) << v.rig.name;
-      // ... from other local rotations: the reference pose changed
+      EXPECT_LT((distances(x) - distances(xs)).abs().max().item<double>(), 1e-4) << v.rig.name;
+      // ... from other local rotations where the reference pose left the base's (Bandai's
+      // pinned pose is its walk's frame 0, so a variant on that frame keeps nearly the same)
+      double away = 0;
+      for (int k = 1; k < s.num_joints(); ++k) {
+        away = std::max(away, Eigen::AngleAxisd(v.reference->reference.rotations[k]).angle());
+      }
       const double rotation_change =
           (on_variant->narrow(3, kFeatureQ, 6) - on_shape->narrow(3, kFeatureQ, 6)).abs().max().item<double>();
-      EXPECT_GT(rotation_change, 0.05) << v.rig.name;
+      if (away > 0.2) {
+        EXPECT_GT(rotation_change, 0.05) << v.rig.name;
+        ++moved;
+      }
       ++checked;
     }
   }
   EXPECT_EQ(checked, 4);
+  EXPECT_GE(moved, 2) << "reference poses away from the base's";
   // no clip of a rig among the pose clips: no reference-pose variants for it
   auto none = MakeVariantRigs(corpus, 1, 3, ExampleStats(), 512, testing_support::Encoder(), 2, {});
   ASSERT_TRUE(none.ok());
