@@ -45,7 +45,9 @@ std::vector<SubBatch> WindowSampler::Sample(uint64_t seed, int64_t step, int bat
                                             int rank, int world) const {
   std::mt19937_64 rng(StepSeed(seed, step, 1));
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::vector<SubBatch> out;
+  std::vector<SubBatch> all;
+  std::vector<std::vector<torch::Tensor>> parts;
+  std::vector<double> costs;
   for (int slot = 0; slot < rigs; ++slot) {
     const int windows = batch / rigs + (slot < batch % rigs ? 1 : 0);
     // draw the rig
@@ -63,29 +65,49 @@ std::vector<SubBatch> WindowSampler::Sample(uint64_t seed, int64_t step, int bat
     // draw the clips, then the window length every clip of the sub-batch has
     std::discrete_distribution<size_t> pick_clip(rig_clip_weight_[rig].begin(),
                                                  rig_clip_weight_[rig].end());
-    std::vector<int> chosen;
-    int length = data_.window;
-    for (int w = 0; w < windows; ++w) {
-      const int c = rig_clips_[rig][pick_clip(rng)];
-      chosen.push_back(c);
-      length = std::min(length, corpus_.clips[c].frames());
-    }
-    length -= length % downsample_;
-    std::vector<torch::Tensor> parts;
-    for (int c : chosen) {
-      const int frames = corpus_.clips[c].frames();
-      const int start = std::uniform_int_distribution<int>(0, frames - length)(rng);
-      parts.push_back(corpus_.clips[c].features.narrow(0, start, length));
-    }
-    if (slot % world != rank) continue;  // drawn anyway, so every rank's stream is the same
     SubBatch sb;
     sb.rig = rig;
     sb.slot = slot;
-    sb.clips = chosen;
-    sb.features = torch::stack(parts);
-    out.push_back(std::move(sb));
+    int length = data_.window;
+    for (int w = 0; w < windows; ++w) {
+      const int c = rig_clips_[rig][pick_clip(rng)];
+      sb.clips.push_back(c);
+      length = std::min(length, corpus_.clips[c].frames());
+    }
+    length -= length % downsample_;
+    parts.emplace_back();
+    for (int c : sb.clips) {
+      const int frames = corpus_.clips[c].frames();
+      const int start = std::uniform_int_distribution<int>(0, frames - length)(rng);
+      parts.back().push_back(corpus_.clips[c].features.narrow(0, start, length));
+    }
+    costs.push_back(static_cast<double>(windows) * length *
+                    corpus_.rigs[rig].skeleton.num_joints());
+    all.push_back(std::move(sb));
+  }
+  // every slot is drawn on every rank, so every rank's stream is the same
+  const std::vector<int> owner = BalanceSlots(costs, world);
+  std::vector<SubBatch> out;
+  for (size_t slot = 0; slot < all.size(); ++slot) {
+    if (owner[slot] != rank) continue;
+    all[slot].features = torch::stack(parts[slot]);
+    out.push_back(std::move(all[slot]));
   }
   return out;
+}
+
+std::vector<int> BalanceSlots(const std::vector<double>& costs, int world) {
+  std::vector<int> order(costs.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return costs[a] > costs[b]; });
+  std::vector<double> load(std::max(world, 1), 0.0);
+  std::vector<int> owner(costs.size(), 0);
+  for (int slot : order) {
+    const int r = static_cast<int>(std::min_element(load.begin(), load.end()) - load.begin());
+    owner[slot] = r;
+    load[r] += costs[slot];
+  }
+  return owner;
 }
 
 std::vector<SubBatch> WindowSampler::Fixed(int max_clips) const {

@@ -29,8 +29,9 @@ class WindowSampler {
   WindowSampler(const Corpus& corpus, std::vector<int> clips, const tokenizer::DataConfig& data,
                 int downsample);
 
-  // The sub-batches of `step`; with world > 1, rank r keeps slots r, r + world, ...
-  // `batch` windows are split over `rigs` slots as evenly as possible.
+  // The sub-batches of `step`; with world > 1, rank r keeps the slots BalanceSlots gives it
+  // (by windows x frames x joints). `batch` windows are split over `rigs` slots as evenly as
+  // possible.
   std::vector<SubBatch> Sample(uint64_t seed, int64_t step, int batch, int rigs, int rank = 0,
                                int world = 1) const;
 
@@ -49,6 +50,12 @@ class WindowSampler {
   std::vector<std::vector<int>> rig_clips_;             // rig -> clips
   std::vector<std::vector<double>> rig_clip_weight_;
 };
+
+// The rank of each slot: the largest cost first, each to the rank with the least so far (ties:
+// the lower slot, the lower rank), so the ranks of a data-parallel step finish about together
+// (rigs of 22 and 100 joints differ fourfold). A function of the costs alone: every rank
+// computes the same assignment.
+std::vector<int> BalanceSlots(const std::vector<double>& costs, int world);
 
 // splitmix64 of (seed, step, salt): the per-step random seed.
 uint64_t StepSeed(uint64_t seed, int64_t step, uint64_t salt);

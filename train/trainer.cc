@@ -7,6 +7,7 @@
 #include <cmath>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <random>
 #include <sstream>
 
@@ -50,6 +51,7 @@ struct StepResult {
   double loss = 0, jp = 0, commitment = 0, windows = 0;
   std::map<std::string, double> parts;
   std::vector<tokenizer::CodebookStatistics> codebook;  // per sub-batch, in slot order
+  std::vector<int> slots;                               // the slot of each codebook entry
 };
 
 // The rig variants of a run (train.rig_variants) and how sub-batches use them.
@@ -118,7 +120,10 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
       latent = q.quantized.view({B, Tq, L});
       reg = cfg.bottleneck.commitment * q.commitment;
       r.commitment += q.commitment.item<double>() * share;
-      if (train) r.codebook.push_back(std::move(q.statistics));
+      if (train) {
+        r.codebook.push_back(std::move(q.statistics));
+        r.slots.push_back(sb.slot);
+      }
     } else {
       if (train) {
         latent = enc.latent + torch::exp(0.5 * enc.logvar) *
@@ -168,24 +173,27 @@ Status SyncStep(Communicator& comm, StepResult* r, tokenizer::CodebookStatistics
   for (auto& [k, v] : r->parts) v = scalars[i++].item<double>();
   if (merged->empty()) return Status::Ok();
   // samples [Q, S, D] of each sub-batch -> rows [S, Q, D], with each sub-batch's row count
-  std::vector<int64_t> local_counts;
+  // and slot (BalanceSlots decides which rank holds which slot)
+  std::vector<int64_t> local_counts, local_slots;
   for (const auto& st : r->codebook) local_counts.push_back(st.samples.size(1));
+  for (int slot : r->slots) local_slots.push_back(slot);
   auto rows = comm.AllGatherRows(merged->samples.transpose(0, 1).contiguous());
   if (!rows.ok()) return rows.status();
   auto counts = comm.AllGatherRows(torch::tensor(local_counts, torch::kLong));
   if (!counts.ok()) return counts.status();
-  const int world = comm.world();
-  std::vector<int64_t> offset(world, 0);
-  std::vector<int> next(world, 0);
-  std::vector<torch::Tensor> ordered;
-  int total = 0;
-  for (const torch::Tensor& c : *counts) total += static_cast<int>(c.size(0));
-  for (int slot = 0; slot < total; ++slot) {
-    const int rank = slot % world;
-    const int64_t n = (*counts)[rank][next[rank]++].item<int64_t>();
-    ordered.push_back((*rows)[rank].narrow(0, offset[rank], n));
-    offset[rank] += n;
+  auto slots = comm.AllGatherRows(torch::tensor(local_slots, torch::kLong));
+  if (!slots.ok()) return slots.status();
+  std::map<int64_t, torch::Tensor> by_slot;
+  for (int rank = 0; rank < comm.world(); ++rank) {
+    int64_t offset = 0;
+    for (int64_t i = 0; i < (*counts)[rank].size(0); ++i) {
+      const int64_t n = (*counts)[rank][i].item<int64_t>();
+      by_slot[(*slots)[rank][i].item<int64_t>()] = (*rows)[rank].narrow(0, offset, n);
+      offset += n;
+    }
   }
+  std::vector<torch::Tensor> ordered;
+  for (auto& [slot, t] : by_slot) ordered.push_back(t);
   merged->samples = torch::cat(ordered).transpose(0, 1).contiguous();
   return Status::Ok();
 }

@@ -103,24 +103,45 @@ TEST(SamplerTest, RanksSplitOneStream) {
   ANYRIG_REQUIRE_TEXT_ENCODER();
   const Corpus& corpus = ExampleCorpus();
   WindowSampler sampler(corpus, AllClips(corpus), TinyConfig().data, 4);
+  const auto cost = [&](const SubBatch& sb) {
+    return static_cast<double>(sb.features.size(0)) * sb.features.size(1) *
+           corpus.rigs[sb.rig].skeleton.num_joints();
+  };
   for (int64_t step = 0; step < 5; ++step) {
     const auto all = sampler.Sample(3, step, 10, 5);
     ASSERT_EQ(all.size(), 5u);
+    std::vector<double> costs;
+    for (const SubBatch& sb : all) costs.push_back(cost(sb));
     for (int world : {2, 3}) {
-      size_t seen = 0;
+      const std::vector<int> owner = BalanceSlots(costs, world);
+      std::vector<int> seen(all.size(), 0);
       for (int rank = 0; rank < world; ++rank) {
         const auto mine = sampler.Sample(3, step, 10, 5, rank, world);
-        for (size_t k = 0; k < mine.size(); ++k) {
-          const SubBatch& expected = all[rank + k * world];
-          EXPECT_EQ(mine[k].rig, expected.rig);
-          EXPECT_EQ(mine[k].clips, expected.clips);
-          EXPECT_TRUE(torch::equal(mine[k].features, expected.features));
+        EXPECT_FALSE(mine.empty()) << "every rank has work";
+        for (const SubBatch& sb : mine) {
+          ASSERT_GE(sb.slot, 0);
+          ASSERT_LT(sb.slot, 5);
+          const SubBatch& expected = all[sb.slot];
+          EXPECT_EQ(owner[sb.slot], rank);
+          EXPECT_EQ(sb.rig, expected.rig);
+          EXPECT_EQ(sb.clips, expected.clips);
+          EXPECT_TRUE(torch::equal(sb.features, expected.features));
+          ++seen[sb.slot];
         }
-        seen += mine.size();
       }
-      EXPECT_EQ(seen, all.size()) << "world " << world;
+      EXPECT_EQ(seen, std::vector<int>(all.size(), 1)) << "each slot on one rank, world " << world;
     }
   }
+}
+
+TEST(SamplerTest, BalanceSlotsGivesTheLargestFirstToTheLeastLoadedRank) {
+  // 100-joint and 22-joint rigs: slot 0 alone on one rank, the rest on the other
+  EXPECT_EQ(BalanceSlots({100, 22, 22, 22}, 2), (std::vector<int>{0, 1, 1, 1}));
+  EXPECT_EQ(BalanceSlots({5, 1, 1, 3}, 2), (std::vector<int>{0, 1, 1, 1}));
+  EXPECT_EQ(BalanceSlots({3, 3, 2, 2}, 2), (std::vector<int>{0, 1, 0, 1}));
+  EXPECT_EQ(BalanceSlots({1, 2, 3}, 1), (std::vector<int>{0, 0, 0}));
+  EXPECT_EQ(BalanceSlots({4, 4, 4}, 3), (std::vector<int>{0, 1, 2}));
+  EXPECT_TRUE(BalanceSlots({}, 2).empty());
 }
 
 TEST(SamplerTest, CreatureShareAndSpeciesBalance) {
