@@ -218,13 +218,12 @@ int RunTokenize(const std::vector<std::string>& args) {
     for (const auto& c : file.clips) done[c.source] = true;
     std::cerr << "resuming: " << file.clips.size() << " clips already tokenized\n";
   }
-  const std::string root = manifest_path.substr(0, manifest_path.rfind('/') + 1);
   auto last_save = std::chrono::steady_clock::now();
   size_t index = 0;
   for (const auto& e : selected) {
     ++index;
     if (done.count(e.file)) continue;
-    auto clip = s.codec->PrepareClip(!e.file.empty() && e.file[0] == '/' ? e.file : root + e.file);
+    auto clip = s.codec->PrepareClip(anyrig::ManifestClipPath(manifest_path, e));
     if (!clip.ok()) {
       std::cerr << "\nanyrig tokenize: " << clip.status().message() << "\n";
       return kExitInput;

@@ -131,7 +131,6 @@ int RunEval(const std::vector<std::string>& args) {
     std::cerr << "anyrig eval tokenizer: " << codec.status().message() << "\n";
     return kExitInput;
   }
-  const std::string root = manifest.substr(0, manifest.rfind('/') + 1);
   std::map<std::string, Mean> model_by_group, base_by_group;
   Mean model_all, base_all;
   double internal = 0, cross = 0, internal_local = 0, cross_local = 0;
@@ -142,7 +141,7 @@ int RunEval(const std::vector<std::string>& args) {
     ++index;
     std::cerr << "\r" << index << "/" << selected.size() << " " << e.file.substr(0, 50)
               << std::string(10, ' ') << std::flush;
-    auto clip = (*codec)->PrepareClip(root + e.file);
+    auto clip = (*codec)->PrepareClip(anyrig::ManifestClipPath(manifest, e));
     if (!clip.ok()) {
       std::cerr << "\nanyrig eval tokenizer: " << clip.status().message() << "\n";
       return kExitInput;
@@ -155,7 +154,7 @@ int RunEval(const std::vector<std::string>& args) {
     model_all.Add(m);
     base_all.Add(b);
     if (p->Has("--retarget")) {
-      auto bvh = anyrig::ReadBvhFile(root + e.file);
+      auto bvh = anyrig::ReadBvhFile(anyrig::ManifestClipPath(manifest, e));
       if (!bvh.ok()) continue;
       const anyrig::train::RigVariant variants[2] = {
           anyrig::train::MakeBoneLengthVariant(bvh->skeleton, bvh->motion, 1000 + index),

@@ -205,4 +205,10 @@ Result<std::vector<ManifestEntry>> ReadManifest(const std::string& path) {
   return ParseManifest(*text, path);
 }
 
+std::string ManifestClipPath(const std::string& manifest_path, const ManifestEntry& entry) {
+  if (!entry.file.empty() && entry.file[0] == '/') return entry.file;
+  const size_t slash = manifest_path.rfind('/');
+  return (slash == std::string::npos ? "." : manifest_path.substr(0, slash)) + "/" + entry.file;
+}
+
 }  // namespace anyrig

@@ -22,4 +22,8 @@ struct ManifestEntry {
 Result<std::vector<ManifestEntry>> ReadManifest(const std::string& path);
 Result<std::vector<ManifestEntry>> ParseManifest(const std::string& text, const std::string& name);
 
+// Where an entry's clip is: its "file" as given when absolute, else in the folder of the
+// manifest at `manifest_path`.
+std::string ManifestClipPath(const std::string& manifest_path, const ManifestEntry& entry);
+
 }  // namespace anyrig

@@ -74,10 +74,9 @@ Result<std::vector<Selected>> SelectClips(const CorpusOptions& o) {
   if (!o.manifest.empty()) {
     auto entries = ReadManifest(o.manifest);
     if (!entries.ok()) return entries.status();
-    const std::string root = Dirname(o.manifest);
     for (const ManifestEntry& e : *entries) {
       if (std::find(o.splits.begin(), o.splits.end(), e.split) == o.splits.end()) continue;
-      const std::string path = !e.file.empty() && e.file[0] == '/' ? e.file : root + "/" + e.file;
+      const std::string path = ManifestClipPath(o.manifest, e);
       out.push_back({path, e.file, e.species, e.family, e.split, e.skeleton,
                      e.captions});
     }

@@ -156,6 +156,20 @@ TEST_F(CmdCodecTest, ReconstructAndRetarget) {
   for (const auto& q : result.motion.rotations) ASSERT_TRUE(q.coeffs().allFinite());
 }
 
+TEST_F(CmdCodecTest, EvalReadsAManifestOfRelativeAndAbsolutePaths) {
+  // a clip beside the manifest and one named by its absolute path (as scripts write them)
+  std::ofstream(dir_.File("fox.bvh")) << Slurp(ExampleRigPath("fox_walk.bvh"));
+  const std::string manifest = dir_.File("clips.jsonl");
+  std::ofstream(manifest)
+      << "{\"file\": \"fox.bvh\", \"species\": \"fox\", \"split\": \"test\"}\n"
+      << "{\"file\": \"" << ExampleRigPath("human_accad_walk.bvh")
+      << "\", \"species\": \"human\", \"split\": \"test\"}\n";
+  const std::string out = dir_.File("report.md");
+  const RunResult r = Run({"eval", "tokenizer", "--manifest", manifest, "--split", "test", "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(Contains(Slurp(out), "| **all** | 2 |")) << Slurp(out);
+}
+
 TEST_F(CmdCodecTest, BadClipsAndRigsFailWithoutWritingAnything) {
   const std::string missing = dir_.File("missing.bvh");
   const std::string empty = Cut("fox_walk.bvh", 0), one = Cut("fox_walk.bvh", 1);

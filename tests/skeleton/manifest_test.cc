@@ -62,6 +62,15 @@ TEST(ManifestTest, AHundredMegabyteLineIsReadOrRefusedWithAShortMessage) {
   EXPECT_LT(bad.status().message().size(), 300u) << bad.status().message().substr(0, 300);
 }
 
+TEST(ManifestTest, ClipPathsAreBesideTheManifestUnlessAbsolute) {
+  ManifestEntry e;
+  e.file = "cmu/02_01.bvh";
+  EXPECT_EQ(ManifestClipPath("/data/manifest.jsonl", e), "/data/cmu/02_01.bvh");
+  EXPECT_EQ(ManifestClipPath("manifest.jsonl", e), "./cmu/02_01.bvh");
+  e.file = "/elsewhere/walk.bvh";
+  EXPECT_EQ(ManifestClipPath("/data/manifest.jsonl", e), "/elsewhere/walk.bvh");
+}
+
 TEST(ManifestTest, ReadsTheSharedManifest) {
   const std::string path = std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl";
   auto entries = ReadManifest(path);
