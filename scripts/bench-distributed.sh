@@ -56,6 +56,7 @@ wall() { awk '{ printf "%.1f", $2 - $1 }' "$TMP/$1.time"; }
   done
   echo
   echo "The all-reduce column is the time a rank spends in collectives per step, waiting for the"
-  echo "slower rank included (the ranks' per-rig sub-batches differ in joints and frames)."
+  echo "slower rank included (the ranks' per-rig sub-batches differ in joints and frames;"
+  echo "\`BalanceSlots\` in train/sampler.h hands them out largest first to the less loaded rank)."
 } > results/distributed.md
 cat results/distributed.md
