@@ -51,7 +51,7 @@ struct StepResult {
   double loss = 0, jp = 0, commitment = 0, windows = 0;
   std::map<std::string, double> parts;
   std::vector<tokenizer::CodebookStatistics> codebook;  // per sub-batch, in slot order
-  std::vector<int> slots;                               // the slot of each codebook entry
+  std::vector<int64_t> slots;                           // the slot of each codebook entry
 };
 
 // The rig variants of a run (train.rig_variants) and how sub-batches use them.
@@ -174,14 +174,13 @@ Status SyncStep(Communicator& comm, StepResult* r, tokenizer::CodebookStatistics
   if (merged->empty()) return Status::Ok();
   // samples [Q, S, D] of each sub-batch -> rows [S, Q, D], with each sub-batch's row count
   // and slot (BalanceSlots decides which rank holds which slot)
-  std::vector<int64_t> local_counts, local_slots;
+  std::vector<int64_t> local_counts;
   for (const auto& st : r->codebook) local_counts.push_back(st.samples.size(1));
-  for (int slot : r->slots) local_slots.push_back(slot);
   auto rows = comm.AllGatherRows(merged->samples.transpose(0, 1).contiguous());
   if (!rows.ok()) return rows.status();
   auto counts = comm.AllGatherRows(torch::tensor(local_counts, torch::kLong));
   if (!counts.ok()) return counts.status();
-  auto slots = comm.AllGatherRows(torch::tensor(local_slots, torch::kLong));
+  auto slots = comm.AllGatherRows(torch::tensor(r->slots, torch::kLong));
   if (!slots.ok()) return slots.status();
   std::map<int64_t, torch::Tensor> by_slot;
   for (int rank = 0; rank < comm.world(); ++rank) {
