@@ -1,6 +1,8 @@
-// `anyrig train|finetune tokenizer|generator` and `anyrig model info|export`: the training
+// `anyrig train|finetune tokenizer|generator` and `anyrig model info|export|average|upgrade`: the
 // loops (one option set for all four) and model sizes.
+#include <algorithm>
 #include <climits>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -23,6 +25,7 @@
 #include "train/generator_trainer.h"
 #include "train/motion_codec.h"
 #include "train/trainer.h"
+#include "train/weight_average.h"
 
 namespace {
 
@@ -306,14 +309,89 @@ int RunExport(const std::vector<std::string>& args) {
     std::cerr << "anyrig model export: " << model.status().message() << "\n";
     return kExitInput;
   }
-  const anyrig::Status s = anyrig::tokenizer::SaveTokenizerModel(
-      parsed->Get("-o"), **model, nullptr, parsed->Has("--half"),
-      {{"trained_steps", std::to_string(state.step)}});
+  // A run with train.weight_average ships the average, so its checkpoint exports that too.
+  const double decay = (*model)->config().train.weight_average;
+  anyrig::train::WeightAverage average((*model)->network->named_parameters(), decay);
+  anyrig::Status s = average.Load(state);
+  std::map<std::string, std::string> attributes = {{"trained_steps", std::to_string(state.step)}};
+  if (average.enabled()) attributes["weight_average"] = std::to_string(decay);
+  if (s.ok()) {
+    anyrig::train::WeightAverage::Swapped averaged = average.SwapIn();
+    s = anyrig::tokenizer::SaveTokenizerModel(parsed->Get("-o"), **model, nullptr,
+                                              parsed->Has("--half"), attributes);
+  }
   if (!s.ok()) {
     std::cerr << "anyrig model export: " << s.message() << "\n";
     return kExitInput;
   }
-  std::cerr << "wrote " << parsed->Get("-o") << " (step " << state.step << ")\n";
+  std::cerr << "wrote " << parsed->Get("-o") << " (step " << state.step
+            << (average.enabled() ? ", weight average" : "") << ")\n";
+  return 0;
+}
+
+// The "kind" attribute of a model file ("model" or "checkpoint"; "" when unreadable).
+std::string FileKind(const std::string& path) {
+  auto r = anyrig::tokenizer::Hdf5Reader::Open(path);
+  auto kind = r.ok() ? (*r)->ReadString("", "kind") : anyrig::Result<std::string>(r.status());
+  return kind.ok() ? *kind : "";
+}
+
+// A model file's trained_steps attribute (0 when it has none).
+int64_t TrainedSteps(const std::string& path) {
+  auto r = anyrig::tokenizer::Hdf5Reader::Open(path);
+  auto steps = r.ok() ? (*r)->ReadString("", "trained_steps") : anyrig::Result<std::string>(r.status());
+  return steps.ok() ? std::atoll(steps->c_str()) : 0;
+}
+
+// `anyrig model average A.h5 B.h5 ... -o MODEL.h5 [--half]`: the mean of the parameters of
+// checkpoints (or models) of one run, with the codebooks of the last. Checkpoints a few minutes
+// apart scatter by ~7 % in Bandai JP; their mean is a less noisy pick to ship.
+int RunAverage(const std::vector<std::string>& args) {
+  const std::vector<OptionSpec> specs = {{"-o", "-o", "MODEL.h5", "output model (required)"},
+                                         {"--half", "", "", "store network weights as float16"}};
+  auto parsed = anyrig::app::ParseArgs(args, 2, specs);
+  if (!parsed.ok() || parsed->positional.size() < 2 || !parsed->Has("-o")) {
+    std::cerr << "usage: anyrig model average A.h5 B.h5 ... -o MODEL.h5 [--half]\n"
+                 "  (two or more checkpoints or models of one run; codebooks from the last)\n";
+    return kExitUsage;
+  }
+  std::vector<std::unique_ptr<anyrig::tokenizer::TokenizerModel>> models;
+  std::vector<const anyrig::tokenizer::TokenizerModel*> views;
+  std::string steps;
+  int64_t last_step = 0;
+  for (const std::string& path : parsed->positional) {
+    const bool checkpoint = FileKind(path) == "checkpoint";
+    anyrig::tokenizer::TrainingState state;
+    auto m = anyrig::tokenizer::LoadTokenizerModel(path, checkpoint ? &state : nullptr);
+    if (!m.ok()) {
+      std::cerr << "anyrig model average: " << m.status().message() << "\n";
+      return kExitInput;
+    }
+    if (!checkpoint) state.step = TrainedSteps(path);
+    models.push_back(std::move(m).value());
+    views.push_back(models.back().get());
+    steps += (steps.empty() ? "" : " ") + std::to_string(state.step);
+    last_step = std::max(last_step, state.step);
+  }
+  for (size_t i = 0; i + 1 < models.size(); ++i) {
+    const anyrig::Status same = anyrig::tokenizer::CheckSameNetwork(*models[i], *models.back());
+    if (!same.ok()) {
+      std::cerr << "anyrig model average: " << parsed->positional[i] << " does not mix with "
+                << parsed->positional.back() << ": " << same.message() << "\n";
+      return kExitInput;
+    }
+  }
+  anyrig::Status s = anyrig::tokenizer::AverageParameters(views, *models.back());
+  if (s.ok()) {
+    s = anyrig::tokenizer::SaveTokenizerModel(
+        parsed->Get("-o"), *models.back(), nullptr, parsed->Has("--half"),
+        {{"trained_steps", std::to_string(last_step)}, {"averaged_steps", steps}});
+  }
+  if (!s.ok()) {
+    std::cerr << "anyrig model average: " << s.message() << "\n";
+    return kExitInput;
+  }
+  std::cerr << "wrote " << parsed->Get("-o") << " (mean of steps " << steps << ")\n";
   return 0;
 }
 
@@ -393,11 +471,14 @@ int GeneratorInfo(const std::string& path) {
 int RunModel(const std::vector<std::string>& args) {
   if (args.size() >= 2 && args[1] == "export") return RunExport(args);
   if (args.size() >= 2 && args[1] == "upgrade") return RunUpgrade(args);
+  if (args.size() >= 2 && args[1] == "average") return RunAverage(args);
   if (args.size() < 3 || args[1] != "info") {
     std::cout << "usage: anyrig model info CONFIG.yaml|MODEL.h5 [--frames 64] [--joints 24]\n"
                  "  parameters, codebook size, forward GFLOP per window (and a model's hash)\n"
                  "       anyrig model export CHECKPOINT.h5 -o MODEL.h5 [--half]\n"
                  "  a model file without optimizer state\n"
+                 "       anyrig model average A.h5 B.h5 ... -o MODEL.h5 [--half]\n"
+                 "  the mean of the weights of checkpoints of one run (codebooks of the last)\n"
                  "       anyrig model upgrade OLD.h5 -o NEW.h5\n"
                  "  a model, checkpoint or tokens file of an anyrig before 0.2, with the integrity header\n";
     return args.size() >= 2 && (args[1] == "--help" || args[1] == "-h") ? 0 : kExitUsage;

@@ -75,6 +75,7 @@ std::vector<ConfigField> Fields(TokenizerConfig& c) {
       {"train", "rig_variants", &t.rig_variants},
       {"train", "retarget_share", &t.retarget_share},
       {"train", "reference_variants", &t.reference_variants},
+      {"train", "weight_average", &t.weight_average},
   };
 }
 
@@ -145,6 +146,9 @@ Status TokenizerConfig::Validate() const {
   if (train.reference_variants < 0 || train.reference_variants > 64) {
     return err("train.reference_variants", "must be in [0, 64]");
   }
+  if (!(train.weight_average >= 0 && train.weight_average < 1)) {
+    return err("train.weight_average", "must be in [0, 1) (0: no weight average)");
+  }
   return Status::Ok();
 }
 
@@ -174,7 +178,9 @@ std::string TokenizerConfigToYaml(const TokenizerConfig& config) {
                         (f.key == "retarget_share" &&
                          copy.train.retarget_share == defaults.retarget_share) ||
                         (f.key == "reference_variants" &&
-                         copy.train.reference_variants == defaults.reference_variants);
+                         copy.train.reference_variants == defaults.reference_variants) ||
+                        (f.key == "weight_average" &&
+                         copy.train.weight_average == defaults.weight_average);
                }),
                fields.end());
   return ConfigFieldsToYaml(fields);

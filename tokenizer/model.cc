@@ -90,6 +90,44 @@ int64_t TokenizerModel::ParameterCount() const {
   return n;
 }
 
+Status CheckSameNetwork(const TokenizerModel& a, const TokenizerModel& b) {
+  // The train section (learning rate, variants, ...) may differ, e.g. across continuations.
+  TokenizerConfig ca = a.config(), cb = b.config();
+  ca.train = cb.train = TrainConfig{};
+  if (TokenizerConfigToYaml(ca) != TokenizerConfigToYaml(cb)) {
+    return Status::Error("another network config (model, bottleneck, data or loss section)");
+  }
+  if (FeatureStatsToYaml(a.stats()) != FeatureStatsToYaml(b.stats())) {
+    return Status::Error("other feature statistics (trained on other data)");
+  }
+  return Status::Ok();
+}
+
+Status AverageParameters(const std::vector<const TokenizerModel*>& models, TokenizerModel& into) {
+  if (models.empty()) return Status::Error("AverageParameters: no models to average");
+  for (size_t i = 0; i < models.size(); ++i) {
+    Status same = CheckSameNetwork(*models[i], into);
+    if (!same.ok()) {
+      return same.WithPrefix("model " + std::to_string(i + 1) + " of " +
+                             std::to_string(models.size()));
+    }
+  }
+  torch::NoGradGuard no_grad;
+  std::map<std::string, torch::Tensor> sums;
+  for (const TokenizerModel* m : models) {
+    for (const auto& p : m->network->named_parameters()) {
+      const torch::Tensor v = p.value().detach().to(torch::kDouble);
+      auto it = sums.find(p.key());
+      if (it == sums.end()) sums.emplace(p.key(), v.clone());
+      else it->second.add_(v);
+    }
+  }
+  for (auto& p : into.network->named_parameters()) {
+    p.value().copy_((sums.at(p.key()) / static_cast<double>(models.size())).to(p.value().dtype()));
+  }
+  return Status::Ok();
+}
+
 Status SaveTokenizerModel(const std::string& path, const TokenizerModel& model,
                           const TrainingState* state, bool half,
                           const std::map<std::string, std::string>& attributes) {

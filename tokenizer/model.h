@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "skeleton/feature_stats.h"
 #include "skeleton/status.h"
@@ -66,5 +67,16 @@ Status SaveTokenizerModel(const std::string& path, const TokenizerModel& model,
 // exact shape; a missing, extra or mis-shaped tensor is an error naming it.
 Result<std::unique_ptr<TokenizerModel>> LoadTokenizerModel(const std::string& path,
                                                            TrainingState* state = nullptr);
+
+// Whether two models have the same network and normalisation, so their weights can be mixed:
+// the config up to its train section, and the feature statistics. The error says which differs.
+Status CheckSameNetwork(const TokenizerModel& a, const TokenizerModel& b);
+
+// Stochastic weight averaging over checkpoints of a run: sets `into`'s network parameters
+// to the mean of `models`' (each passing CheckSameNetwork with `into`, else an error naming
+// the model by its place). Buffers, i.e. the codebooks and their EMA state, stay `into`'s: a code
+// reset between two checkpoints would make the mean of that code meaningless, so pass the
+// latest model as `into`.
+Status AverageParameters(const std::vector<const TokenizerModel*>& models, TokenizerModel& into);
 
 }  // namespace anyrig::tokenizer

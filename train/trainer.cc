@@ -23,6 +23,7 @@
 #include "train/losses.h"
 #include "train/rig_variants.h"
 #include "train/sampler.h"
+#include "train/weight_average.h"
 
 namespace anyrig::train {
 namespace {
@@ -356,6 +357,12 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   Status started = (*comm)->BroadcastStart(*model->network, adam, &step);
   if (!started.ok()) return started;
   const int rank = (*comm)->rank(), world = (*comm)->world();
+  // Every rank has the same weights after each step, so rank 0 alone keeps their average.
+  WeightAverage average(model->network->named_parameters(), root ? cfg.train.weight_average : 0);
+  if (resumed && average.enabled()) {
+    Status s = average.Load(state);
+    if (!s.ok()) return s.WithPrefix(checkpoint_path);
+  }
   for (const std::string& why : corpus->skipped) log << "skipped " << why << "\n";
   log << "train tokenizer: config " << cfg.name << ", " << model->ParameterCount()
       << " parameters, " << train_clips.size() << " training clips on "
@@ -375,10 +382,13 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     tokenizer::TrainingState s;
     s.step = step;
     adam.Save(&s);
+    average.Save(&s);
     Status ok = tokenizer::SaveTokenizerModel(checkpoint_path, *model, &s);
     if (ok.ok() && final_model) {
-      ok = tokenizer::SaveTokenizerModel(model_path, *model, nullptr, o.half_model,
-                                         {{"trained_steps", std::to_string(step)}});
+      WeightAverage::Swapped averaged = average.SwapIn();
+      std::map<std::string, std::string> attributes = {{"trained_steps", std::to_string(step)}};
+      if (average.enabled()) attributes["weight_average"] = Fmt(cfg.train.weight_average, 6);
+      ok = tokenizer::SaveTokenizerModel(model_path, *model, nullptr, o.half_model, attributes);
     }
     return ok;
   };
@@ -408,6 +418,7 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     }
     torch::nn::utils::clip_grad_norm_(adam.params(), cfg.train.grad_clip);
     adam.Step(lr, step);
+    average.Update();
     if (cfg.bottleneck.kind == "rvq" && !codebooks_frozen) {
       model->network->quantizer()->ApplyUpdate(
           codebook, at::make_generator<at::CPUGeneratorImpl>(StepSeed(o.seed, step, 2)));
@@ -442,9 +453,11 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     if (root && !val_batches.empty() && (step % cfg.train.validate_every == 0 || step == last)) {
       torch::NoGradGuard no_grad;
       model->network->eval();
+      WeightAverage::Swapped averaged = average.SwapIn();  // validate what the run ships
       StepResult v = RunBatches(*model, val_batches, rigs, false, o.seed, step, cfg.train.batch);
       log << "validate step " << step << " loss " << Fmt(v.loss) << " jp " << Fmt(100 * v.jp, 3)
-          << "%h (" << v.windows << " " << validation_split << " windows, facing frame)\n";
+          << "%h (" << v.windows << " " << validation_split << " windows, facing frame"
+          << (average.enabled() ? ", weight average" : "") << ")\n";
       if (!variants.empty()) {
         StepResult vr = RunBatches(*model, val_batches, rigs, false, o.seed, step,
                                    cfg.train.batch, &variants, Retarget::kAll);

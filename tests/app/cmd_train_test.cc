@@ -103,6 +103,37 @@ TEST_F(CmdTrainTest, TrainsWritesALogAndResumes) {
   ASSERT_EQ(info.exit_code, 0) << info.err;
   EXPECT_TRUE(Contains(info.out, "parameters: 39632")) << info.out;
   EXPECT_TRUE(std::regex_search(info.out, std::regex("hash: [0-9a-f]{16}\n"))) << info.out;
+  // model average: the checkpoint and the model of the run make one model; one file, or a
+  // file that is no model, is an error that writes nothing.
+  const std::string mean = dir_.File("mean.h5");
+  const RunResult avg =
+      Run({"model", "average", out + "/checkpoint.h5", out + "/model.h5", "-o", mean});
+  ASSERT_EQ(avg.exit_code, 0) << avg.err;
+  EXPECT_TRUE(Contains(avg.err, "wrote " + mean + " (mean of steps 2 ")) << avg.err;
+  const RunResult mean_info = Run({"model", "info", mean});
+  EXPECT_EQ(mean_info.exit_code, 0) << mean_info.err;
+  EXPECT_TRUE(Contains(mean_info.out, "parameters: 39632")) << mean_info.out;
+  const std::string none = dir_.File("none.h5");
+  EXPECT_EQ(Run({"model", "average", out + "/model.h5", "-o", none}).exit_code, 2);
+  const RunResult bad = Run({"model", "average", out + "/model.h5", out + "/train.log", "-o", none});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_TRUE(Contains(bad.err, out + "/train.log")) << bad.err;
+  EXPECT_FALSE(std::ifstream(none).good());
+  // A model trained on other data (other feature statistics) names both files.
+  const std::string other = dir_.File("other"), snake = dir_.File("snake");
+  std::system(
+      ("mkdir -p '" + snake + "' && cp '" + ExampleRigPath("snake_walk.bvh") + "' '" + snake + "/'")
+          .c_str());
+  ASSERT_EQ(Run({"train", "tokenizer", "--config", kTiny, "--data", snake, "--out", other,
+                 "--steps", "0", "--threads", "1", "--validation-split", "none", "--quiet"})
+                .exit_code,
+            0);
+  const RunResult mixed = Run({"model", "average", other + "/model.h5", out + "/model.h5", "-o", none});
+  EXPECT_EQ(mixed.exit_code, 1);
+  EXPECT_TRUE(Contains(mixed.err, other + "/model.h5 does not mix with " + out +
+                                      "/model.h5: other feature statistics"))
+      << mixed.err;
+  EXPECT_FALSE(std::ifstream(none).good());
 }
 
 TEST_F(CmdTrainTest, TrainingErrorsExitOneAndAreLogged) {

@@ -286,6 +286,15 @@ TEST(TokenizerConfigTest, LaterKeysAtTheirDefaultsLeaveTheYamlAsBefore) {
   EXPECT_EQ(back->train.retarget_share, 0.25);
   c.train.retarget_share = 1.5;
   EXPECT_NE(c.Validate().message().find("train.retarget_share"), std::string::npos);
+  c.train.retarget_share = 0.25;
+  EXPECT_EQ(plain.find("weight_average"), std::string::npos) << plain;
+  c.train.weight_average = 0.998;
+  auto averaged = ParseTokenizerConfig(TokenizerConfigToYaml(c), "dumped.yaml");
+  ASSERT_TRUE(averaged.ok()) << averaged.status().message();
+  EXPECT_EQ(averaged->train.weight_average, 0.998);
+  c.train.weight_average = 1.0;
+  EXPECT_NE(c.Validate().message().find("train.weight_average: must be in [0, 1)"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -112,6 +112,51 @@ TEST(ModelTest, HashIdentifiesTheWeights) {
   EXPECT_EQ(c->Hash(), eval);
 }
 
+TEST(ModelTest, AveragingTakesTheMeanOfTheParametersAndTheLastCodebooks) {
+  const auto a = MakeModel(3), b = MakeModel(4), c = MakeModel(5);
+  const auto a_tensors = Tensors(*a), b_tensors = Tensors(*b);
+  const auto c_before = Tensors(*c);
+  std::map<std::string, torch::Tensor> c_copy;
+  for (const auto& [name, t] : c_before) c_copy[name] = t.clone();
+  ASSERT_TRUE(AverageParameters({a.get(), b.get(), c.get()}, *c).ok());
+  const auto params = c->network->named_parameters();
+  int checked = 0;
+  for (const auto& [name, t] : Tensors(*c)) {
+    if (params.contains(name)) {
+      const torch::Tensor mean = (a_tensors.at(name) + b_tensors.at(name) + c_copy.at(name)) / 3;
+      EXPECT_TRUE(torch::allclose(t, mean, 1e-6, 1e-7)) << name;
+      checked += !torch::equal(a_tensors.at(name), b_tensors.at(name));
+    } else {
+      EXPECT_TRUE(torch::equal(t, c_copy.at(name))) << name << " is a buffer: the last model's";
+    }
+  }
+  EXPECT_GT(checked, 10);  // the seeds gave different weights to average
+  EXPECT_EQ(c->network->quantizer()->initialized(), true);
+
+  // Another config or other statistics: an error naming which model, nothing changed.
+  TokenizerConfig wider = TinyConfig();
+  wider.model.width += 8;
+  TokenizerModel other_config(wider, Stats(), 3);
+  FeatureStats shifted = Stats();
+  shifted.dynamic_mean[0] += 0.5;
+  TokenizerModel other_stats(TinyConfig(), shifted, 3);
+  const std::string hash = c->Hash();
+  const Status s1 = AverageParameters({a.get(), &other_config}, *c);
+  EXPECT_FALSE(s1.ok());
+  EXPECT_TRUE(Contains(s1.message(), "model 2 of 2: another network config")) << s1.message();
+  const Status s2 = AverageParameters({&other_stats, a.get()}, *c);
+  EXPECT_TRUE(Contains(s2.message(), "model 1 of 2: other feature statistics")) << s2.message();
+  EXPECT_FALSE(AverageParameters({}, *c).ok());
+  EXPECT_EQ(c->Hash(), hash);
+  // Another train section (a continuation's learning rate) is the same network.
+  TokenizerConfig slower = TinyConfig();
+  slower.train.lr /= 2;
+  TokenizerModel continued(slower, Stats(), 6);
+  EXPECT_TRUE(CheckSameNetwork(continued, *c).ok());
+  EXPECT_TRUE(AverageParameters({&continued, c.get()}, *c).ok());
+  EXPECT_NE(c->Hash(), hash);
+}
+
 TEST(ModelTest, HalfModelsLoadWithSmallDifferences) {
   ScopedTempDir dir;
   const auto model = MakeModel();

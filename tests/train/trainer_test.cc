@@ -280,6 +280,59 @@ TEST_F(TrainerTest, ValidatesOnTheManifestsTestSplit) {
 
 // Retargeting augmentation: sub-batches decoded onto rig variants train, validation logs the
 // JP on the variants, and a resumed run still equals an uninterrupted one.
+// train.weight_average: the model file holds the average, the checkpoint the raw weights and
+// the average, and a resumed run writes the same model as an uninterrupted one.
+TEST_F(TrainerTest, AWeightAveragedRunShipsTheAverageAndResumesExactly) {
+  WriteManifestWithATestClip();
+  const std::string config = ConfigWith("average.yaml", "  weight_average: 0.6\n");
+  auto options = [&](const std::string& out) {
+    TrainTokenizerOptions o = Options(out, 5);
+    o.config = config;
+    o.corpus.folder.clear();
+    o.corpus.manifest = dir_.File("data/manifest.jsonl");
+    o.validation_split = "test";
+    return o;
+  };
+  const std::string straight = Train(options("straight"));
+  EXPECT_TRUE(Contains(straight, "validate step 5 loss ")) << straight;
+  EXPECT_TRUE(Contains(straight, "facing frame, weight average)")) << straight;
+  auto model = LoadModel(dir_.File("straight/model.h5"));
+  ASSERT_TRUE(model);
+  EXPECT_EQ(model->config().train.weight_average, 0.6);
+  auto reader = tokenizer::Hdf5Reader::Open(dir_.File("straight/model.h5"));
+  ASSERT_TRUE(reader.ok());
+  EXPECT_EQ((*reader)->ReadString("", "weight_average").value(), "0.6");
+  tokenizer::TrainingState state;
+  auto raw = tokenizer::LoadTokenizerModel(dir_.File("straight/checkpoint.h5"), &state);
+  ASSERT_TRUE(raw.ok()) << raw.status().message();
+  // The model's parameters are the checkpoint's average, not its raw weights; the buffers (the
+  // codebooks) are the raw run's.
+  const auto raw_params = (*raw)->network->named_parameters();
+  int differ = 0;
+  for (const auto& p : model->network->named_parameters()) {
+    std::string key = p.key();
+    std::replace(key.begin(), key.end(), '.', '/');
+    ASSERT_TRUE(state.tensors.count("average/" + key)) << key;
+    EXPECT_TRUE(torch::equal(state.tensors.at("average/" + key), p.value())) << key;
+    differ += !torch::equal(raw_params[p.key()], p.value());
+  }
+  EXPECT_GT(differ, 10);
+  const auto raw_buffers = (*raw)->network->named_buffers();
+  for (const auto& b : model->network->named_buffers()) {
+    EXPECT_TRUE(torch::equal(raw_buffers[b.key()], b.value())) << b.key();
+  }
+  // Stopped after the first step, then resumed: the same average, so the same model.
+  TrainTokenizerOptions first = options("resumed");
+  first.max_minutes = 1e-9;
+  Train(first);
+  TrainTokenizerOptions second = options("resumed");
+  second.resume = true;
+  Train(second);
+  auto resumed = LoadModel(dir_.File("resumed/model.h5"));
+  ASSERT_TRUE(resumed);
+  EXPECT_EQ(DifferentTensors(*model, *resumed), std::vector<std::string>{});
+}
+
 TEST_F(TrainerTest, RigVariantsTrainAndValidateTheRetargetingLoss) {
   WriteManifestWithATestClip();
   const std::string config =
