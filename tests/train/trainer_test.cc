@@ -68,6 +68,16 @@ class TrainerTest : public ::testing::Test {
       "\n");
   }
 
+  // 5 steps of `config` on data/manifest.jsonl (WriteManifestWithATestClip), validated on its test clip.
+  TrainTokenizerOptions ManifestRun(const std::string& out, const std::string& config) {
+    TrainTokenizerOptions o = Options(out, 5);
+    o.config = config;
+    o.corpus.folder.clear();
+    o.corpus.manifest = dir_.File("data/manifest.jsonl");
+    o.validation_split = "test";
+    return o;
+  }
+
   std::string ConfigWith(const std::string& name, const std::string& extra) {
     const std::string path = dir_.File(name);
     testing_support::WriteText(path, testing_support::ReadText(TinyConfigPath()) + extra);
@@ -285,14 +295,7 @@ TEST_F(TrainerTest, ValidatesOnTheManifestsTestSplit) {
 TEST_F(TrainerTest, AWeightAveragedRunShipsTheAverageAndResumesExactly) {
   WriteManifestWithATestClip();
   const std::string config = ConfigWith("average.yaml", "  weight_average: 0.6\n");
-  auto options = [&](const std::string& out) {
-    TrainTokenizerOptions o = Options(out, 5);
-    o.config = config;
-    o.corpus.folder.clear();
-    o.corpus.manifest = dir_.File("data/manifest.jsonl");
-    o.validation_split = "test";
-    return o;
-  };
+  auto options = [&](const std::string& out) { return ManifestRun(out, config); };
   const std::string straight = Train(options("straight"));
   EXPECT_TRUE(Contains(straight, "validate step 5 loss ")) << straight;
   EXPECT_TRUE(Contains(straight, "facing frame, weight average)")) << straight;
@@ -337,14 +340,7 @@ TEST_F(TrainerTest, RigVariantsTrainAndValidateTheRetargetingLoss) {
   WriteManifestWithATestClip();
   const std::string config =
       ConfigWith("variants.yaml", "  rig_variants: 2\n  reference_variants: 1\n  retarget_share: 1.0\n");
-  auto options = [&](const std::string& out) {
-    TrainTokenizerOptions o = Options(out, 5);
-    o.config = config;
-    o.corpus.folder.clear();
-    o.corpus.manifest = dir_.File("data/manifest.jsonl");
-    o.validation_split = "test";
-    return o;
-  };
+  auto options = [&](const std::string& out) { return ManifestRun(out, config); };
   const std::string straight = Train(options("straight"));
   EXPECT_TRUE(Contains(straight, "rig variants: 2 shape and 1 reference-pose variants of each of 3 rigs"))
       << straight;
