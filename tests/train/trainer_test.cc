@@ -78,6 +78,16 @@ class TrainerTest : public ::testing::Test {
     return o;
   }
 
+  // The run `o` stopped by its time budget after one step, then resumed; its model.
+  std::unique_ptr<tokenizer::TokenizerModel> StoppedAfterOneStepThenResumed(TrainTokenizerOptions o) {
+    o.max_minutes = 1e-9;
+    Train(o);
+    o.max_minutes = 0;
+    o.resume = true;
+    Train(o);
+    return LoadModel(o.out_dir + "/model.h5");
+  }
+
   std::string ConfigWith(const std::string& name, const std::string& extra) {
     const std::string path = dir_.File(name);
     testing_support::WriteText(path, testing_support::ReadText(TinyConfigPath()) + extra);
@@ -325,13 +335,7 @@ TEST_F(TrainerTest, AWeightAveragedRunShipsTheAverageAndResumesExactly) {
     EXPECT_TRUE(torch::equal(raw_buffers[b.key()], b.value())) << b.key();
   }
   // Stopped after the first step, then resumed: the same average, so the same model.
-  TrainTokenizerOptions first = options("resumed");
-  first.max_minutes = 1e-9;
-  Train(first);
-  TrainTokenizerOptions second = options("resumed");
-  second.resume = true;
-  Train(second);
-  auto resumed = LoadModel(dir_.File("resumed/model.h5"));
+  auto resumed = StoppedAfterOneStepThenResumed(options("resumed"));
   ASSERT_TRUE(resumed);
   EXPECT_EQ(DifferentTensors(*model, *resumed), std::vector<std::string>{});
 }
@@ -361,13 +365,7 @@ TEST_F(TrainerTest, RigVariantsTrainAndValidateTheRetargetingLoss) {
   ASSERT_TRUE(with && without);
   EXPECT_NE(with->Hash(), without->Hash());
   // stopped after one step and resumed: the same model
-  TrainTokenizerOptions first = options("resumed");
-  first.max_minutes = 1e-9;
-  Train(first);
-  TrainTokenizerOptions second = options("resumed");
-  second.resume = true;
-  Train(second);
-  auto resumed = LoadModel(dir_.File("resumed/model.h5"));
+  auto resumed = StoppedAfterOneStepThenResumed(options("resumed"));
   ASSERT_TRUE(resumed);
   EXPECT_EQ(DifferentTensors(*with, *resumed), std::vector<std::string>{});
 }
