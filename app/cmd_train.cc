@@ -314,7 +314,11 @@ int RunExport(const std::vector<std::string>& args) {
   anyrig::train::WeightAverage average((*model)->network->named_parameters(), decay);
   anyrig::Status s = average.Load(state);
   std::map<std::string, std::string> attributes = {{"trained_steps", std::to_string(state.step)}};
-  if (average.enabled()) attributes["weight_average"] = std::to_string(decay);
+  if (average.enabled()) {
+    std::ostringstream text;  // as the training loop writes it ("0.998")
+    text << decay;
+    attributes["weight_average"] = text.str();
+  }
   if (s.ok()) {
     anyrig::train::WeightAverage::Swapped averaged = average.SwapIn();
     s = anyrig::tokenizer::SaveTokenizerModel(parsed->Get("-o"), **model, nullptr,
@@ -329,18 +333,23 @@ int RunExport(const std::vector<std::string>& args) {
   return 0;
 }
 
-// The "kind" attribute of a model file ("model" or "checkpoint"; "" when unreadable).
-std::string FileKind(const std::string& path) {
+// Whether a model file is a checkpoint, and its step: a checkpoint's training state has it,
+// a model its trained_steps attribute (0 when it has none). One open of the file for both.
+struct ModelFileStep {
+  bool checkpoint = false;
+  int64_t step = 0;
+};
+ModelFileStep ReadModelFileStep(const std::string& path) {
+  ModelFileStep out;
   auto r = anyrig::tokenizer::Hdf5Reader::Open(path);
-  auto kind = r.ok() ? (*r)->ReadString("", "kind") : anyrig::Result<std::string>(r.status());
-  return kind.ok() ? *kind : "";
-}
-
-// A model file's trained_steps attribute (0 when it has none).
-int64_t TrainedSteps(const std::string& path) {
-  auto r = anyrig::tokenizer::Hdf5Reader::Open(path);
-  auto steps = r.ok() ? (*r)->ReadString("", "trained_steps") : anyrig::Result<std::string>(r.status());
-  return steps.ok() ? std::atoll(steps->c_str()) : 0;
+  if (!r.ok()) return out;
+  auto kind = (*r)->ReadString("", "kind");
+  out.checkpoint = kind.ok() && *kind == "checkpoint";
+  if (!out.checkpoint) {
+    auto steps = (*r)->ReadString("", "trained_steps");
+    if (steps.ok()) out.step = std::atoll(steps->c_str());
+  }
+  return out;
 }
 
 // `anyrig model average A.h5 B.h5 ... -o MODEL.h5 [--half]`: the mean of the parameters of
@@ -360,14 +369,14 @@ int RunAverage(const std::vector<std::string>& args) {
   std::string steps;
   int64_t last_step = 0;
   for (const std::string& path : parsed->positional) {
-    const bool checkpoint = FileKind(path) == "checkpoint";
+    const ModelFileStep file = ReadModelFileStep(path);
     anyrig::tokenizer::TrainingState state;
-    auto m = anyrig::tokenizer::LoadTokenizerModel(path, checkpoint ? &state : nullptr);
+    auto m = anyrig::tokenizer::LoadTokenizerModel(path, file.checkpoint ? &state : nullptr);
     if (!m.ok()) {
       std::cerr << "anyrig model average: " << m.status().message() << "\n";
       return kExitInput;
     }
-    if (!checkpoint) state.step = TrainedSteps(path);
+    if (!file.checkpoint) state.step = file.step;
     models.push_back(std::move(m).value());
     views.push_back(models.back().get());
     steps += (steps.empty() ? "" : " ") + std::to_string(state.step);

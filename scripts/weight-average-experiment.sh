@@ -37,8 +37,11 @@ score() {
   echo "Written by \`bash scripts/weight-average-experiment.sh\` on $(date -u +%Y-%m-%d), on the"
   echo "checkpoints (newest last):"
   echo
-  for c in "${CKS[@]}"; do
-    echo "- $c (step $("$A" model export "$c" -o "$TMP/x.h5" 2>&1 | grep -o 'step [0-9]*' | cut -d' ' -f2))"
+  # the mean of all of them names their steps ("mean of steps 2299 2486 ..."), in order
+  read -r -a STEPS <<< "$("$A" model average "${CKS[@]}" -o "$TMP/mean.h5" 2>&1 |
+                          sed -n 's/.*(mean of steps \(.*\))$/\1/p')"
+  for i in "${!CKS[@]}"; do
+    echo "- ${CKS[$i]} (step ${STEPS[$i]})"
   done
   echo
   echo "JR in rad, RT and zero-shot JPL in %h, JPL in cm; retargeting root-relative (x1e-3)."

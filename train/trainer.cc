@@ -359,7 +359,7 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   const int rank = (*comm)->rank(), world = (*comm)->world();
   // Every rank has the same weights after each step, so rank 0 alone keeps their average.
   WeightAverage average(model->network->named_parameters(), root ? cfg.train.weight_average : 0);
-  if (resumed && average.enabled()) {
+  if (resumed) {
     Status s = average.Load(state);
     if (!s.ok()) return s.WithPrefix(checkpoint_path);
   }

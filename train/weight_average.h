@@ -1,7 +1,8 @@
 // An exponential moving average of the network weights, the model a run writes when the config
-// asks for one. Checkpoints 5 minutes apart scatter by ~7 % in Bandai JP and by 2x in root drift;
-// the mean of three of them scored better than each (results/weight_average.md), so the model a
-// run ships is the average, while training goes on from the raw weights.
+// asks for one. Checkpoints 5 minutes apart scatter by ~7 % in Bandai JP and more in root drift;
+// the means of a run's last 3-7 checkpoints scored better than its last one
+// (results/weight_average.md), so the model a run ships is the average, while training goes on
+// from the raw weights.
 //
 //   WeightAverage average(model->network->named_parameters(), cfg.train.weight_average);
 //   ... adam.Step(lr, step); average.Update();
