@@ -1,6 +1,7 @@
 #include "train/motion_codec.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <sstream>
 
@@ -374,9 +375,30 @@ Result<Motion> MotionCodec::Reconstruct(const PreparedClip& clip) const {
   return AtFps(*motion, clip.source_fps);
 }
 
+RootStart RetargetStart(const PreparedClip& clip, const PreparedRig& target) {
+  const CanonicalRig& from = clip.target.canonical;
+  const CanonicalRig& to = target.canonical;
+  // The two files' worlds, aligned by their up axes (the shortest arc when they differ, as
+  // between a Y-up and a Z-up export of one scene).
+  const Eigen::Matrix3d worlds =
+      Eigen::Quaterniond::FromTwoVectors(from.up, to.up).toRotationMatrix();
+  // Source canonical -> target canonical: a turn about +Y by the angle between the two rigs'
+  // reference facings, measured in the shared world.
+  const Eigen::Matrix3d turn =
+      to.source_to_canonical * worlds * from.source_to_canonical.transpose();
+  const Eigen::Vector3d z = turn.col(2);
+  const double angle = std::atan2(z.x(), z.z());
+  RootStart start = MotionRootStart(clip.features.canonical, 0);
+  start.heading += angle;
+  const double c = std::cos(angle), s = std::sin(angle);
+  const Eigen::Vector2d xz = start.ground_xz;
+  start.ground_xz = Eigen::Vector2d(c * xz.x() + s * xz.y(), -s * xz.x() + c * xz.y());
+  return start;
+}
+
 Result<Motion> MotionCodec::Retarget(const PreparedClip& clip, const PreparedRig& target) const {
   const torch::Tensor out = ReconstructFeatures(clip, target);
-  return ToMotion(out, target, clip.source_fps, MotionRootStart(clip.features.canonical, 0));
+  return ToMotion(out, target, clip.source_fps, RetargetStart(clip, target));
 }
 
 Result<Motion> MotionCodec::Detokenize(const torch::Tensor& tokens, const PreparedRig& target,

@@ -58,6 +58,14 @@ struct PreparedClip {
   FeatureClip features;     // canonical form and F_m at the model fps
 };
 
+// Where a retargeted motion starts on `target`: the source clip's frame-0 heading and ground
+// position, turned from the source's canonical frame into the target's. Each canonical frame
+// faces its rig's reference pose along +Z, so without the turn the output would face the way
+// the source does relative to its rig's reference facing: a target rig whose reference pose
+// faces another way in its file (an unprofiled rig referenced to its frame 0, say) would get
+// the motion turned by the difference. The files' worlds are aligned by their up axes.
+RootStart RetargetStart(const PreparedClip& clip, const PreparedRig& target);
+
 class MotionCodec {
  public:
   static Result<std::unique_ptr<MotionCodec>> Load(const std::string& model_path,
@@ -105,7 +113,8 @@ class MotionCodec {
   Result<Motion> ToMotion(const torch::Tensor& output, const PreparedRig& target, double fps,
                           const RootStart& start = {}) const;
 
-  // Conveniences: the whole path, as the CLI runs it.
+  // Conveniences: the whole path, as the CLI runs it. Retarget starts the output where
+  // RetargetStart says, so it faces the way the source does in the world.
   Result<Motion> Reconstruct(const PreparedClip& clip) const;
   Result<Motion> Retarget(const PreparedClip& clip, const PreparedRig& target) const;
   Result<Motion> Detokenize(const torch::Tensor& tokens, const PreparedRig& target, double fps,

@@ -343,6 +343,90 @@ TEST_F(MotionCodecTest, TargetRigsNeedNoMotion) {
   EXPECT_TRUE(Contains(missing.status().message(), dir.File("none.bvh")));
 }
 
+// The direction a root with `heading` faces, and a ground point, in the world of `rig`'s file.
+Eigen::Vector3d WorldFacing(const CanonicalRig& rig, double heading) {
+  return rig.source_to_canonical.transpose() *
+         Eigen::Vector3d(std::sin(heading), 0, std::cos(heading));
+}
+Eigen::Vector3d WorldGround(const CanonicalRig& rig, const Eigen::Vector2d& xz) {
+  return rig.source_to_canonical.transpose() * Eigen::Vector3d(xz.x(), 0, xz.y());
+}
+
+// A copy of the clip's rig whose reference pose, motion and profile axes are turned by `turn`
+// at the root: about the up axis, the character referenced to a pose that faces another way
+// (as an unprofiled rig referenced to its frame 0 may); about X, the scene exported Z-up.
+PreparedRig TurnedRig(const MotionCodec& codec, const PreparedClip& clip,
+                      const Eigen::Quaterniond& turn) {
+  Pose pose = clip.target.canonical.reference;
+  pose.rotations[0] = turn * pose.rotations[0];
+  pose.translations[0] = turn * pose.translations[0];
+  Motion motion = clip.source_motion;
+  for (int t = 0; t < motion.num_frames; ++t) {
+    motion.rotation(t, 0) = turn * motion.rotation(t, 0);
+    motion.translation(t, 0) = turn * motion.translation(t, 0);
+  }
+  RigProfile profile = codec.ProfileFor(clip.target.source);
+  if (profile.up) profile.up = turn * *profile.up;
+  if (profile.forward) profile.forward = turn * *profile.forward;
+  profile.reference_pose = PinPose(clip.target.source, pose, EulerOrder{2, 0, 1}, "turned");
+  auto rig = codec.PrepareRig(clip.target.source, motion, "turned", "", profile);
+  EXPECT_TRUE(rig.ok()) << rig.status().message();
+  return rig.ok() ? std::move(rig).value() : PreparedRig{};
+}
+
+TEST_F(MotionCodecTest, RetargetedMotionStartsFacingTheSourcesWayInTheWorld) {
+  const PreparedClip clip = Clip("human_accad_walk.bvh");
+  const CanonicalRig& from = clip.target.canonical;
+  const RootStart source = MotionRootStart(clip.features.canonical, 0);
+  // Onto its own rig: the start as reconstruction has it.
+  const RootStart own = RetargetStart(clip, clip.target);
+  EXPECT_NEAR(own.heading, source.heading, 1e-9);
+  EXPECT_NEAR((own.ground_xz - source.ground_xz).norm(), 0, 1e-9);
+
+  // Onto the rig turned 90 degrees about its up axis: the canonical frames differ by the turn,
+  // the start faces the same way and stands on the same spot of the shared world.
+  const Eigen::Quaterniond quarter(Eigen::AngleAxisd(M_PI / 2, from.up));
+  const PreparedRig turned = TurnedRig(*codec_, clip, quarter);
+  const CanonicalRig& to = turned.canonical;
+  ASSERT_NEAR(std::abs(to.forward.dot(from.forward)), 0, 0.1) << "the test rig did not turn";
+  const RootStart start = RetargetStart(clip, turned);
+  EXPECT_NEAR((WorldFacing(to, start.heading) - WorldFacing(from, source.heading)).norm(), 0, 1e-6);
+  EXPECT_NEAR(
+      (WorldGround(to, start.ground_xz) - WorldGround(from, source.ground_xz)).norm(), 0, 1e-6);
+
+  // Onto a copy exported Z-up (the source is Y-up): the worlds meet by the shortest arc from Y
+  // to Z, a quarter turn about X.
+  ASSERT_NEAR(from.up.y(), 1, 1e-6);
+  const Eigen::Quaterniond z_up(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()));
+  const PreparedRig lying = TurnedRig(*codec_, clip, z_up);
+  ASSERT_NEAR(lying.canonical.up.z(), 1, 1e-3) << "the test rig is not Z-up";
+  const RootStart upright = RetargetStart(clip, lying);
+  EXPECT_NEAR((WorldFacing(lying.canonical, upright.heading) -
+               z_up * WorldFacing(from, source.heading)).norm(), 0, 1e-3);
+
+  // Both copies have the clip's canonical rig, so the decoder gives them the motion it gives the
+  // clip's own rig. The turned copy shares the source's world: the same motion lands in its
+  // file, facing the same way. The Z-up copy's world is the source's turned by z_up.
+  auto own_motion = codec_->Retarget(clip, clip.target);
+  ASSERT_TRUE(own_motion.ok()) << own_motion.status().message();
+  for (const auto& [rig, turn] :
+       {std::pair{&turned, Eigen::Quaterniond::Identity()}, std::pair{&lying, z_up}}) {
+    SCOPED_TRACE(rig == &turned ? "turned about up" : "Z-up");
+    auto motion = codec_->Retarget(clip, *rig);
+    ASSERT_TRUE(motion.ok()) << motion.status().message();
+    ASSERT_EQ(motion->num_frames, own_motion->num_frames);
+    double rotation_error = 0, position_error = 0;
+    for (int t = 0; t < motion->num_frames; ++t) {
+      const Eigen::Quaterniond expected = turn * own_motion->rotation(t, 0);
+      rotation_error = std::max(rotation_error, 1 - std::abs(motion->rotation(t, 0).dot(expected)));
+      position_error = std::max(
+          position_error, (motion->translation(t, 0) - turn * own_motion->translation(t, 0)).norm());
+    }
+    EXPECT_LT(rotation_error, 1e-6);
+    EXPECT_LT(position_error, 1e-3 * from.height);
+  }
+}
+
 TEST_F(MotionCodecTest, BadTokensAreErrors) {
   const PreparedRig rig = Rig("snake_walk.bvh");
   const torch::Tensor good = torch::zeros({5, 6}, torch::kInt);

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "skeleton/bvh.h"
 #include "tests/train/train_test_util.h"
 #include "train/evaluation.h"
 #include "train/generator_probes.h"
@@ -20,6 +21,7 @@ namespace anyrig {
 namespace {
 
 constexpr double kBandaiWalkJointPositionBound = 2.6;  // % of rig height (measured 2.05)
+constexpr double kBandaiWalkCrossRetargetBound = 7.7;   // x1e-3 (measured 6.13)
 
 TEST(ShippedModelTest, LoadsAndReconstructsAnExampleClipWithinItsBound) {
   ANYRIG_REQUIRE_TEXT_ENCODER();
@@ -40,6 +42,29 @@ TEST(ShippedModelTest, LoadsAndReconstructsAnExampleClipWithinItsBound) {
   ASSERT_TRUE(tokens.ok()) << tokens.status().message();
   EXPECT_EQ(tokens->size(1), 6);
   EXPECT_EQ(tokens->size(0), (clip->features.features.num_frames + 3) / 4);
+}
+
+// Retargeting the example walk onto its cross variant (a joint inserted in every limb bone,
+// joints renamed: no profile matches, so it gets an unprofiled rig's reference pose, its frame
+// 0): SAME's error relative to the root, as results/tokenizer.md measures it on test clips.
+TEST(ShippedModelTest, RetargetsTheExampleWalkOntoAnUnprofiledVariantWithinItsBound) {
+  ANYRIG_REQUIRE_TEXT_ENCODER();
+  auto codec = train::MotionCodec::Load(train::DefaultTokenizerPath(), testing_support::Encoder());
+  ASSERT_TRUE(codec.ok()) << codec.status().message();
+  const std::string file = testing_support::SourceFile("examples/rigs/human_bandai_walk.bvh");
+  auto clip = (*codec)->PrepareClip(file);
+  auto bvh = ReadBvhFile(file);
+  ASSERT_TRUE(clip.ok() && bvh.ok());
+  const train::RigVariant variant = train::MakeInsertRenameVariant(bvh->skeleton, bvh->motion);
+  auto rig = (*codec)->PrepareRig(variant.skeleton, variant.motion, "cross variant");
+  ASSERT_TRUE(rig.ok()) << rig.status().message();
+  auto result = (*codec)->Retarget(*clip, *rig);
+  ASSERT_TRUE(result.ok()) << result.status().message();
+  const double error = train::RetargetError(variant.skeleton, variant.motion, *result,
+                                            rig->canonical.height, true);
+  std::cout << "shipped model, human_bandai_walk onto its cross variant: retargeting error "
+            << error << " (x1e-3, relative to the root)\n";
+  EXPECT_LT(error, kBandaiWalkCrossRetargetBound);
 }
 
 TEST(ShippedModelTest, TheGeneratorWalksWhenAskedToAndStandsWhenAskedTo) {
