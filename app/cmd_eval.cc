@@ -12,7 +12,6 @@
 #include "app/cli_args.h"
 #include "app/command.h"
 #include "app/eval_generator.h"
-#include "skeleton/bvh.h"
 #include "skeleton/file_io.h"
 #include "skeleton/manifest.h"
 #include "text/sentence_encoder.h"
@@ -154,11 +153,12 @@ int RunEval(const std::vector<std::string>& args) {
     model_all.Add(m);
     base_all.Add(b);
     if (p->Has("--retarget")) {
-      auto bvh = anyrig::ReadBvhFile(anyrig::ManifestClipPath(manifest, e));
-      if (!bvh.ok()) continue;
+      // The clip's rig and motion as read (PrepareClip keeps them).
+      const anyrig::Skeleton& skeleton = clip->target.source;
+      const anyrig::Motion& motion = clip->source_motion;
       const anyrig::train::RigVariant variants[2] = {
-          anyrig::train::MakeBoneLengthVariant(bvh->skeleton, bvh->motion, 1000 + index),
-          anyrig::train::MakeInsertRenameVariant(bvh->skeleton, bvh->motion)};
+          anyrig::train::MakeBoneLengthVariant(skeleton, motion, 1000 + index),
+          anyrig::train::MakeInsertRenameVariant(skeleton, motion)};
       // internal, cross, and cross once more with the source's reference pose carried over
       double errors[3] = {0, 0, 0}, local[3] = {0, 0, 0};
       bool ok = true;
