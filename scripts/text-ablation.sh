@@ -43,8 +43,10 @@ for arm in text no_text; do
   "$A" eval tokenizer --threads "${THREADS:-2}" --model "$OUT/$arm/model.h5" --split zeroshot \
     -o "$OUT/$arm.zeroshot.md" > /dev/null
 done
-row() {  # arm label: JR and JPL of the test groups, JPL of each zero-shot species and of all
-  python3 - "$OUT/$1.test.md" "$OUT/$1.zeroshot.md" "$2" "$(cat "$OUT/$1.minutes" 2>/dev/null || echo '?')" <<'PY'
+# The table: JR and JPL of the test groups, JPL of all zero-shot species and of each.
+table() {
+  python3 - "$OUT" "$(cat "$OUT/text.minutes" 2>/dev/null || echo '?')" \
+    "$(cat "$OUT/no_text.minutes" 2>/dev/null || echo '?')" <<'PY'
 import sys
 def rows(path):  # the first table of a report: the model's rows by group
     out = {}
@@ -55,24 +57,19 @@ def rows(path):  # the first table of a report: the model's rows by group
         if len(cells) == 10 and cells[0] not in ("group", "---"):
             out[cells[0]] = cells
     return out
-test, zero = rows(sys.argv[1]), rows(sys.argv[2])
-b, a = test["bandai-ds2"], test["accad"]
-species = " / ".join(zero[s][6] for s in sorted(zero) if s != "**all**")
-print(f"| {sys.argv[3]} | {b[2]} | {b[7]} | {a[7]} | {zero['**all**'][6]} | {species} | {sys.argv[4]} |")
+out = sys.argv[1]
+arms = [("text", "with text (as shipped)", sys.argv[2]), ("no_text", "without text", sys.argv[3])]
+species = sorted(s for s in rows(f"{out}/text.zeroshot.md") if s != "**all**")
+print(f"| model | Bandai JR (rad) | Bandai JPL (cm) | ACCAD JPL (cm) | zero-shot JPL (%h) | "
+      f"per species: {' / '.join(species)} (%h) | minutes |")
+print("|---|---|---|---|---|---|---|")
+for arm, label, minutes in arms:
+    test, zero = rows(f"{out}/{arm}.test.md"), rows(f"{out}/{arm}.zeroshot.md")
+    b, a = test["bandai-ds2"], test["accad"]
+    per = " / ".join(zero[s][6] for s in species)
+    print(f"| {label} | {b[2]} | {b[7]} | {a[7]} | {zero['**all**'][6]} | {per} | {minutes} |")
 PY
 }
-species=$(python3 - "$OUT/text.zeroshot.md" <<'PY'
-import sys
-names = []
-for line in open(sys.argv[1]):
-    if line.startswith("rest-pose baseline"):
-        break
-    cells = [c.strip() for c in line.split("|")[1:-1]]
-    if len(cells) == 10 and cells[0] not in ("group", "---", "**all**"):
-        names.append(cells[0])
-print(" / ".join(sorted(names)))
-PY
-)
 {
   echo "# Semantic modulation: with and without the joint descriptions' text"
   echo
@@ -81,10 +78,7 @@ PY
   echo "seed 1, the same data and feature cache, side by side on 1 thread each); they differ"
   echo "only in model.text (off: the modulation's condition is z_s alone)."
   echo
-  echo "| model | Bandai JR (rad) | Bandai JPL (cm) | ACCAD JPL (cm) | zero-shot JPL (%h) | per species: $species (%h) | minutes |"
-  echo "|---|---|---|---|---|---|---|"
-  row text "with text (as shipped)"
-  row no_text "without text"
+  table
   echo
   echo "## with text: training log, last lines"
   echo; tail -4 "$OUT/text/train.log" | sed 's/^/    /'

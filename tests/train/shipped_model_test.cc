@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <iostream>
 
-#include "skeleton/bvh.h"
 #include "tests/train/train_test_util.h"
 #include "train/evaluation.h"
 #include "train/generator_probes.h"
@@ -53,9 +52,10 @@ TEST(ShippedModelTest, RetargetsTheExampleWalkOntoAnUnprofiledVariantWithinItsBo
   ASSERT_TRUE(codec.ok()) << codec.status().message();
   const std::string file = testing_support::SourceFile("examples/rigs/human_bandai_walk.bvh");
   auto clip = (*codec)->PrepareClip(file);
-  auto bvh = ReadBvhFile(file);
-  ASSERT_TRUE(clip.ok() && bvh.ok());
-  const train::RigVariant variant = train::MakeInsertRenameVariant(bvh->skeleton, bvh->motion);
+  ASSERT_TRUE(clip.ok()) << clip.status().message();
+  // the rig and motion as read, which PrepareClip keeps
+  const train::RigVariant variant =
+      train::MakeInsertRenameVariant(clip->target.source, clip->source_motion);
   auto rig = (*codec)->PrepareRig(variant.skeleton, variant.motion, "cross variant");
   ASSERT_TRUE(rig.ok()) << rig.status().message();
   auto result = (*codec)->Retarget(*clip, *rig);
