@@ -3,7 +3,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <string>
@@ -138,6 +140,18 @@ anyrig::train::TokensFile EmptyTokensFile(const MotionCodec& codec) {
   return f;
 }
 
+// A manifest clip's name in a tokens file: its path relative to the manifest's folder (an
+// absolute entry inside that folder is made relative; one outside keeps its file name), so a
+// tokens file never carries this machine's paths.
+std::string ClipName(const std::string& manifest_path, const std::string& file) {
+  namespace fs = std::filesystem;
+  if (!fs::path(file).is_absolute()) return file;
+  const fs::path base = fs::absolute(fs::path(manifest_path)).parent_path();
+  const fs::path rel = fs::path(file).lexically_relative(base);
+  if (!rel.empty() && rel.native().rfind("..", 0) != 0) return rel.string();
+  return fs::path(file).filename().string();
+}
+
 int RunTokenize(const std::vector<std::string>& args) {
   const auto specs = With({{"-o", "-o", "OUT.h5", "output tokens file (required)"},
                            {"--manifest", "", "FILE", "tokenize every clip of a manifest split"},
@@ -171,7 +185,9 @@ int RunTokenize(const std::vector<std::string>& args) {
       std::cerr << "anyrig tokenize: " << tokens.status().message() << "\n";
       return kExitInput;
     }
-    file.clips.push_back(MakeTokenClip(*s.codec, *clip, *tokens, p.positional[0]));
+    // Named by the file's name, not its path on this machine.
+    file.clips.push_back(MakeTokenClip(*s.codec, *clip, *tokens,
+                                       std::filesystem::path(p.positional[0]).filename().string()));
     const Status w = anyrig::train::WriteTokensFile(out, file);
     if (!w.ok()) {
       std::cerr << "anyrig tokenize: " << w.message() << "\n";
@@ -222,7 +238,7 @@ int RunTokenize(const std::vector<std::string>& args) {
   size_t index = 0;
   for (const auto& e : selected) {
     ++index;
-    if (done.count(e.file)) continue;
+    if (done.count(ClipName(manifest_path, e.file))) continue;
     auto clip = s.codec->PrepareClip(anyrig::ManifestClipPath(manifest_path, e));
     if (!clip.ok()) {
       std::cerr << "\nanyrig tokenize: " << clip.status().message() << "\n";
@@ -233,7 +249,7 @@ int RunTokenize(const std::vector<std::string>& args) {
       std::cerr << "\nanyrig tokenize: " << tokens.status().message() << "\n";
       return kExitInput;
     }
-    anyrig::train::TokenClip c = MakeTokenClip(*s.codec, *clip, *tokens, e.file);
+    anyrig::train::TokenClip c = MakeTokenClip(*s.codec, *clip, *tokens, ClipName(manifest_path, e.file));
     c.captions = e.captions;
     file.clips.push_back(std::move(c));
     const int width = 30, filled = static_cast<int>(width * index / selected.size());
@@ -288,7 +304,11 @@ int RunDetokenize(const std::vector<std::string>& args) {
   const anyrig::train::TokenClip* clip = nullptr;
   if (p.Has("--clip")) {
     for (const auto& c : file->clips) {
-      if (c.name == p.Get("--clip") || c.source == p.Get("--clip")) clip = &c;
+      const std::string want = p.Get("--clip");
+      if (c.name == want || c.source == want ||
+          c.source == std::filesystem::path(want).filename().string()) {
+        clip = &c;
+      }
     }
     if (clip == nullptr) {
       std::cerr << "anyrig detokenize: " << p.positional[0] << ": no clip '" << p.Get("--clip")
@@ -322,8 +342,13 @@ int RunDetokenize(const std::vector<std::string>& args) {
       return kExitUsage;
     }
   }
+  // The source clip's frames, or at another rate as many as span the same time.
+  const int frames = clip->frames > 0 && clip->fps > 0
+                         ? static_cast<int>(std::lround(clip->frames * fps / clip->fps))
+                         : -1;
   return WriteMotion("anyrig detokenize", p.Get("-o"), rig->source,
-                     s.codec->Detokenize(clip->tokens, *rig, fps, static_cast<int>(clip->model_frames)));
+                     s.codec->Detokenize(clip->tokens, *rig, fps,
+                                         static_cast<int>(clip->model_frames), frames));
 }
 
 // ---- reconstruct and retarget

@@ -726,7 +726,23 @@ std::vector<JointLayout> PlanLayout(const Skeleton& sk, const Motion& motion,
 
 Result<BvhFile> ReadBvhString(const std::string& text, const std::string& name,
                               const BvhReadOptions& options) {
-  BvhParser parser(text, name, options);
+  // Old Mac files end lines with a lone CR (Blender and three.js read them): make each a
+  // newline, so lines count as the file's author sees them. CR LF stays as it is.
+  size_t lone = text.find('\r');
+  while (lone != std::string::npos && lone + 1 < text.size() && text[lone + 1] == '\n') {
+    lone = text.find('\r', lone + 1);
+  }
+  if (lone == std::string::npos) {
+    BvhParser parser(text, name, options);
+    return parser.Parse();
+  }
+  std::string unix_text = text;
+  for (size_t i = lone; i < unix_text.size(); ++i) {
+    if (unix_text[i] == '\r' && (i + 1 == unix_text.size() || unix_text[i + 1] != '\n')) {
+      unix_text[i] = '\n';
+    }
+  }
+  BvhParser parser(unix_text, name, options);
   return parser.Parse();
 }
 

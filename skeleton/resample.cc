@@ -5,7 +5,13 @@
 
 namespace anyrig {
 
-Result<Motion> ResampleMotion(const Motion& motion, double fps) {
+int CoveringFrames(int source_frames, double source_fps, double fps) {
+  if (source_frames <= 0) return 0;
+  const double span = (source_frames - 1) * fps / source_fps;
+  return static_cast<int>(std::ceil(span - 1e-2)) + 1;
+}
+
+Result<Motion> ResampleMotion(const Motion& motion, double fps, int frames) {
   if (!(fps > 0) || !std::isfinite(fps)) {
     return Status::Error("target fps must be a positive number, got " + std::to_string(fps));
   }
@@ -21,7 +27,8 @@ Result<Motion> ResampleMotion(const Motion& motion, double fps) {
   // (CMU's 0.008333 reads as 120.005 fps), so the source's duration can fall a hair short of
   // its last target frame, which would otherwise be dropped (343 frames at 120 -> 20 fps -> 120
   // came back as 337). That frame holds the source's last frame.
-  out.num_frames = static_cast<int>(std::floor((motion.num_frames - 1) / ratio + 1e-2)) + 1;
+  out.num_frames = frames >= 0 ? frames
+                               : static_cast<int>(std::floor((motion.num_frames - 1) / ratio + 1e-2)) + 1;
   const int j_count = motion.num_joints;
   out.rotations.resize(static_cast<size_t>(out.num_frames) * j_count);
   out.translations.resize(out.rotations.size());

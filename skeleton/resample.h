@@ -14,6 +14,12 @@ namespace anyrig {
 // 20 -> 60 adds two interpolated frames between each pair. A target frame that coincides
 // with a source frame (within 1e-9 of a frame) is a copy of it. Errors on fps <= 0 or
 // non-finite fps (target or source).
-Result<Motion> ResampleMotion(const Motion& motion, double fps);
+// With `frames` >= 0, exactly that many frames; those past the source's end hold its last frame
+// (an output that must keep a clip's frame count, or cover its whole duration).
+Result<Motion> ResampleMotion(const Motion& motion, double fps, int frames = -1);
+
+// Frames at `fps` whose last one lies at or just past the end of `source_frames` at
+// `source_fps`: the model-rate frames that cover a whole clip (within 1% of a frame).
+int CoveringFrames(int source_frames, double source_fps, double fps);
 
 }  // namespace anyrig

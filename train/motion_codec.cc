@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <iostream>
 #include <sstream>
 
 #include "skeleton/bvh.h"
@@ -57,7 +58,8 @@ Result<PreparedRig> MotionCodec::PrepareRig(const std::string& bvh_path) const {
 }
 
 RigProfile MotionCodec::ProfileFor(const Skeleton& skeleton) const {
-  return ChooseRigProfile(profiles_, skeleton);
+  const RigProfile profile = ChooseRigProfile(profiles_, skeleton);
+  return model_->config().data.reference == "standing" ? StandingIntake(profile) : profile;
 }
 
 Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Motion& motion,
@@ -72,6 +74,7 @@ Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Moti
                                             const RigProfile& profile) const {
   auto canonical = MakeCanonicalRig(skeleton, motion, profile);
   if (!canonical.ok()) return canonical.status().WithPrefix(name + ": canonical form");
+  for (const std::string& w : canonical->warnings) std::cerr << "warning: " << name << ": " << w << "\n";
   PreparedRig out;
   out.name = name;
   out.source = skeleton;
@@ -114,14 +117,16 @@ Result<PreparedClip> MotionCodec::PrepareClip(const Skeleton& skeleton, const Mo
         << "at most " << fits << " frames";
     return Status::Error(msg.str());
   }
-  auto resampled = ResampleMotion(motion, data.fps);
+  // Model-rate frames that cover the whole clip, so every source frame comes back.
+  auto resampled =
+      ResampleMotion(motion, data.fps, CoveringFrames(motion.num_frames, motion.fps, data.fps));
   if (!resampled.ok()) return resampled.status().WithPrefix(name);
   FeatureOptions options;
   options.contact_height = data.contact_height;
   options.contact_speed = data.contact_speed;
-  const RigProfile profile = ChooseRigProfile(profiles_, skeleton);
-  auto features = EncodeClip(skeleton, *resampled, profile, name, options);
+  auto features = EncodeClip(skeleton, *resampled, ProfileFor(skeleton), name, options);
   if (!features.ok()) return features.status();
+  for (const std::string& w : features->rig.warnings) std::cerr << "warning: " << name << ": " << w << "\n";
   PreparedClip clip;
   clip.source_motion = motion;
   clip.source_fps = motion.fps;
@@ -352,27 +357,29 @@ OutputFeatures ToOutputFeatures(const torch::Tensor& output, double fps) {
   return out;
 }
 
-Result<Motion> AtFps(const Motion& m, double fps) {
-  if (fps <= 0 || std::abs(fps - m.fps) < 1e-9) return m;
-  return ResampleMotion(m, fps);
+// `m` at `fps` (<= 0: as it is), with exactly `frames` frames when that is >= 0.
+Result<Motion> AtFps(const Motion& m, double fps, int frames = -1) {
+  const bool same_fps = fps <= 0 || std::abs(fps - m.fps) < 1e-9;
+  if (same_fps && (frames < 0 || frames == m.num_frames)) return m;
+  return ResampleMotion(m, same_fps ? m.fps : fps, frames);
 }
 }  // namespace
 
 Result<Motion> MotionCodec::ToMotion(const torch::Tensor& output, const PreparedRig& target,
-                                     double fps, const RootStart& start) const {
+                                     double fps, const RootStart& start, int frames) const {
   const OutputFeatures out = ToOutputFeatures(output, model_->config().data.fps);
   auto canonical = OutputToMotion(target.canonical.skeleton, out, start);
   if (!canonical.ok()) return canonical.status().WithPrefix(target.name);
   canonical->fps = model_->config().data.fps;
   const Motion source = FromCanonical(target.canonical, *canonical, target.ground_level);
-  return AtFps(source, fps);
+  return AtFps(source, fps, frames);
 }
 
 Result<Motion> MotionCodec::Reconstruct(const PreparedClip& clip) const {
   const torch::Tensor out = ReconstructFeatures(clip, clip.target);
   auto motion = DecodeClip(clip.features, ToOutputFeatures(out, model_->config().data.fps));
   if (!motion.ok()) return motion.status().WithPrefix(clip.target.name);
-  return AtFps(*motion, clip.source_fps);
+  return AtFps(*motion, clip.source_fps, clip.source_motion.num_frames);
 }
 
 RootStart RetargetStart(const PreparedClip& clip, const PreparedRig& target) {
@@ -398,16 +405,17 @@ RootStart RetargetStart(const PreparedClip& clip, const PreparedRig& target) {
 
 Result<Motion> MotionCodec::Retarget(const PreparedClip& clip, const PreparedRig& target) const {
   const torch::Tensor out = ReconstructFeatures(clip, target);
-  return ToMotion(out, target, clip.source_fps, RetargetStart(clip, target));
+  return ToMotion(out, target, clip.source_fps, RetargetStart(clip, target),
+                  clip.source_motion.num_frames);
 }
 
 Result<Motion> MotionCodec::Detokenize(const torch::Tensor& tokens, const PreparedRig& target,
-                                       double fps, int model_frames) const {
+                                       double fps, int model_frames, int frames) const {
   auto out = DecodeTokens(tokens, target);
   if (!out.ok()) return out.status();
   torch::Tensor o = *out;
   if (model_frames > 0 && model_frames < o.size(0)) o = o.narrow(0, 0, model_frames);
-  return ToMotion(o, target, fps);
+  return ToMotion(o, target, fps, {}, frames);
 }
 
 }  // namespace anyrig::train

@@ -109,16 +109,18 @@ class MotionCodec {
   torch::Tensor ReconstructFeatures(const PreparedClip& clip, const PreparedRig& target) const;
 
   // Raw output features at the model fps -> motion on the target's own rig at `fps`,
-  // starting where `start` says (heading, ground position in canonical units).
+  // starting where `start` says (heading, ground position in canonical units); exactly
+  // `frames` frames when that is >= 0 (past the output's end, its last frame holds).
   Result<Motion> ToMotion(const torch::Tensor& output, const PreparedRig& target, double fps,
-                          const RootStart& start = {}) const;
+                          const RootStart& start = {}, int frames = -1) const;
 
-  // Conveniences: the whole path, as the CLI runs it. Retarget starts the output where
-  // RetargetStart says, so it faces the way the source does in the world.
+  // Conveniences: the whole path, as the CLI runs it. Reconstruct and Retarget give the
+  // source's frame count at its fps; Detokenize gives `frames` when >= 0. Retarget starts the
+  // output where RetargetStart says, so it faces the way the source does in the world.
   Result<Motion> Reconstruct(const PreparedClip& clip) const;
   Result<Motion> Retarget(const PreparedClip& clip, const PreparedRig& target) const;
   Result<Motion> Detokenize(const torch::Tensor& tokens, const PreparedRig& target, double fps,
-                            int model_frames = -1) const;
+                            int model_frames = -1, int frames = -1) const;
 
  private:
   // Window starts over `frames` (a multiple of the down-sampling) and each window's length.

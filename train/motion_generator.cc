@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "skeleton/resample.h"
 #include "text/sentence_encoder.h"
 
 namespace anyrig::train {
@@ -56,6 +57,11 @@ Result<GeneratedMotion> MotionGenerator::Generate(const GenerateRequest& r,
   t0 = Clock::now();
   const int max_tokens =
       std::min(cfg.model.max_tokens, static_cast<int>(kMaxGenerateSeconds * tokens_per_second));
+  // A length asked for is exact at the output's rate: round(seconds x fps) frames, from
+  // round(seconds x tokens/s) tokens (a last output frame past their end holds their last).
+  const double out_fps = r.fps > 0 ? r.fps : v.fps;
+  const int out_frames =
+      r.seconds > 0 ? std::max(2, static_cast<int>(std::lround(r.seconds * out_fps))) : -1;
   int length;
   if (r.seconds > 0) {
     length = std::clamp(static_cast<int>(std::lround(r.seconds * tokens_per_second)), 1, max_tokens);
@@ -71,13 +77,14 @@ Result<GeneratedMotion> MotionGenerator::Generate(const GenerateRequest& r,
   out.tokens = generator::SampleTokens(model_->network, text, rig.tensors, length, o);
   out.sample_seconds = Since(t0);
   t0 = Clock::now();
-  const int frames = r.seconds > 0 ? static_cast<int>(std::lround(r.seconds * v.fps))
+  const int frames = r.seconds > 0 ? std::min(CoveringFrames(out_frames, out_fps, v.fps),
+                                              length * v.downsample)
                                    : length * v.downsample;
-  auto motion = codec_->Detokenize(out.tokens, rig, r.fps > 0 ? r.fps : v.fps, frames);
+  auto motion = codec_->Detokenize(out.tokens, rig, out_fps, frames, out_frames);
   if (!motion.ok()) return motion.status();
   out.motion = std::move(motion).value();
   out.decode_seconds = Since(t0);
-  out.seconds = frames / v.fps;
+  out.seconds = out_frames > 0 ? out_frames / out_fps : frames / v.fps;
   return out;
 }
 

@@ -98,6 +98,10 @@ TEST_F(CmdCodecTest, TokenizeThenDetokenizeOntoAnotherRig) {
   // HDF5 after anyrig's 512-byte integrity header (the user block)
   EXPECT_EQ(Slurp(tokens).substr(0, 10), "anyrig-h5 ");
   EXPECT_EQ(Slurp(tokens).substr(512, 4), "\x89HDF");
+  // The clip is named by its file name, never by this machine's path to it.
+  EXPECT_NE(Slurp(tokens).find("human_accad_walk.bvh"), std::string::npos);
+  EXPECT_EQ(Slurp(tokens).find("|examples|rigs|"), std::string::npos);
+  EXPECT_EQ(Slurp(tokens).find("/examples/rigs/"), std::string::npos);
 
   const BvhFile source = Read(ExampleRigPath("human_accad_walk.bvh"));
   const BvhFile fox = Read(ExampleRigPath("fox_walk.bvh"));
@@ -108,11 +112,12 @@ TEST_F(CmdCodecTest, TokenizeThenDetokenizeOntoAnotherRig) {
   const BvhFile decoded = Read(out);
   EXPECT_EQ(decoded.skeleton.names, fox.skeleton.names);
   EXPECT_EQ(decoded.skeleton.channels, fox.skeleton.channels);
-  // The source's frame rate; 122 frames at 20 fps span 6.05 s: 182 frames at 30 fps.
+  // The source's frame rate and frame count.
   EXPECT_NEAR(decoded.motion.fps, source.motion.fps, 1e-3);
-  EXPECT_EQ(decoded.motion.num_frames, 182);
+  EXPECT_EQ(decoded.motion.num_frames, source.motion.num_frames);
 
-  // Onto a rig file without motion, at another frame rate, picking the clip by its source.
+  // Onto a rig file without motion, at another frame rate (as many frames as span the
+  // source's 183 at 30 fps), picking the clip by its path (the file names it by file name).
   const std::string spider_rig = Cut("spider_walk.bvh", 0);
   const std::string spider = dir_.File("spider24.bvh");
   const RunResult f = Run({"detokenize", tokens, "--rig", spider_rig, "-o", spider, "--fps", "24",
@@ -139,8 +144,8 @@ TEST_F(CmdCodecTest, ReconstructAndRetarget) {
   const BvhFile back = Read(out);
   EXPECT_EQ(back.skeleton.names, snake.skeleton.names);
   EXPECT_NEAR(back.motion.fps, snake.motion.fps, 1e-3);
-  // 21 frames at 24 fps -> 17 at 20 fps (0.8 s) -> 20 at 24 fps.
-  EXPECT_EQ(back.motion.num_frames, 20);
+  // 21 frames at 24 fps come back as 21 (through 18 at 20 fps, which cover the 0.83 s).
+  EXPECT_EQ(back.motion.num_frames, 21);
 
   const BvhFile cmu = Read(ExampleRigPath("human_cmu_walk.bvh"));
   const BvhFile spider = Read(ExampleRigPath("spider_walk.bvh"));

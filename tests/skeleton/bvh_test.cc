@@ -163,6 +163,34 @@ TEST(BvhReadTest, CrlfTabsAndScientificNotationReadLikeLf) {
   EXPECT_LT(WorldError(a.skeleton, a.motion, b.skeleton, b.motion), 1e-12);
 }
 
+TEST(BvhReadTest, OldMacLineEndingsReadLikeLfAndCountLines) {
+  // CR only, as classic Mac OS wrote; Blender and three.js read these files.
+  std::string cr = kChain;
+  for (char& c : cr) {
+    if (c == '\n') c = '\r';
+  }
+  const BvhFile a = MustRead(kChain), b = MustRead(cr);
+  EXPECT_EQ(a.skeleton.names, b.skeleton.names);
+  EXPECT_EQ(b.motion.num_frames, a.motion.num_frames);
+  EXPECT_LT(WorldError(a.skeleton, a.motion, b.skeleton, b.motion), 1e-12);
+  // A CR file's errors name the line as an editor shows it.
+  std::string broken = cr.substr(0, cr.find("MOTION"));
+  std::string lf_broken = std::string(kChain).substr(0, std::string(kChain).find("MOTION"));
+  auto cr_error = ReadBvhString(broken, "cr.bvh");
+  auto lf_error = ReadBvhString(lf_broken, "cr.bvh");
+  ASSERT_FALSE(cr_error.ok());
+  EXPECT_EQ(cr_error.status().message(), lf_error.status().message());
+  // A file mixing CR LF and lone CR reads too.
+  std::string mixed;
+  for (char ch : std::string(kChain)) mixed += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
+  const size_t motion = mixed.find("MOTION");
+  for (size_t i = motion; i < mixed.size(); ++i) {
+    if (mixed[i] == '\r' && i + 1 < mixed.size() && mixed[i + 1] == '\n') mixed.erase(i + 1, 1);
+  }
+  const BvhFile c = MustRead(mixed);
+  EXPECT_LT(WorldError(a.skeleton, a.motion, c.skeleton, c.motion), 1e-12);
+}
+
 TEST(BvhReadTest, NumbersParseExactlyLikeStrtod) {
   // Short decimals take the fast path, the rest from_chars; both must round like strtod.
   const std::vector<std::string> numbers = {"0.1",
@@ -914,7 +942,8 @@ TEST(BvhCorpusTest, EveryManifestClipLoadsAndRoundTrips) {
       lo = std::min(lo, wa.end_site(0, e).y());
       hi = std::max(hi, wa.end_site(0, e).y());
     }
-    const double height = std::max(hi - lo, 1e-9);
+    // A flat frame 0 (Quaternius' anglerfish lies on its side) measures by its size instead.
+    const double height = std::max(hi - lo, 0.25 * RigSize(wa));
     double err = 0.0;
     for (size_t i = 0; i < wa.positions.size(); ++i)
       err = std::max(err, (wa.positions[i] - wb.positions[i]).norm());
@@ -932,7 +961,7 @@ TEST(BvhCorpusTest, EveryManifestClipLoadsAndRoundTrips) {
     std::printf("  %-12s %4d files  %3d warnings  worst round-trip error %.2e of rig height\n",
                 source.c_str(), n, warnings[source], worst[source]);
   }
-  EXPECT_EQ(total, 927);
+  EXPECT_EQ(total, 1182);
 }
 
 }  // namespace

@@ -75,15 +75,16 @@ TEST(ManifestTest, ReadsTheSharedManifest) {
   const std::string path = std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl";
   auto entries = ReadManifest(path);
   if (!entries.ok()) GTEST_SKIP() << entries.status().message();
-  EXPECT_EQ(entries->size(), 927u);
+  EXPECT_EQ(entries->size(), 1182u);
   std::set<std::string> splits, skeletons;
   for (const ManifestEntry& e : *entries) {
     splits.insert(e.split);
     skeletons.insert(e.skeleton);
-    EXPECT_EQ(e.captions.size(), 2u) << e.file;
+    // two template paraphrases, human-written captions first where a clip has them
+    EXPECT_GE(e.captions.size(), 2u) << e.file;
   }
   EXPECT_EQ(splits, (std::set<std::string>{"train", "test", "zeroshot", "cross"}));
-  EXPECT_EQ(skeletons.size(), 39u);
+  EXPECT_EQ(skeletons.size(), 69u);
 }
 
 }  // namespace

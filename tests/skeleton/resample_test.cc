@@ -117,5 +117,20 @@ TEST(ResampleTest, SameRateIsACopyAndBadRatesAreErrors) {
   EXPECT_EQ(one->num_frames, 1);
 }
 
+TEST(ResampleTest, AFrameCountAskedForIsExactAndItsTailHoldsTheLastFrame) {
+  Motion m = Ramp(10, 30.0);
+  auto out = ResampleMotion(m, 20.0, 9);
+  ASSERT_TRUE(out.ok());
+  EXPECT_EQ(out->num_frames, 9);
+  // 9 frames at 20 fps reach 0.4 s; the source ends at 0.3 s: frames 6.. hold its last frame.
+  for (int k = 6; k < 9; ++k) {
+    EXPECT_TRUE(out->translation(k, 0).isApprox(m.translation(9, 0))) << k;
+  }
+  EXPECT_EQ(CoveringFrames(10, 30.0, 20.0), 7);   // 0.3 s: 6 frames of 20 fps, + 1
+  EXPECT_EQ(CoveringFrames(11, 30.0, 20.0), 8);   // 0.333 s needs the frame at 0.35 s
+  EXPECT_EQ(CoveringFrames(343, 120.005, 20.0), 58);  // a frame time printed short
+  EXPECT_EQ(CoveringFrames(0, 30.0, 20.0), 0);
+}
+
 }  // namespace
 }  // namespace anyrig

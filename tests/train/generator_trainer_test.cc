@@ -190,7 +190,7 @@ TEST_F(GenerateTest, DeterministicWithASeedOnAnUnseenRig) {
   EXPECT_EQ(a->tokens.size(0), 10);  // 2 s at 5 tokens/s
   EXPECT_EQ(a->tokens.size(1), 6);
   EXPECT_EQ(a->motion.num_joints, rig_.source.num_joints());
-  EXPECT_NEAR(a->motion.num_frames, 60, 1);
+  EXPECT_EQ(a->motion.num_frames, 60);  // exactly the 2 s asked for at 30 fps
   EXPECT_DOUBLE_EQ(a->motion.fps, 30);
   r.seed = 8;
   auto c = generator_->Generate(r, rig_);

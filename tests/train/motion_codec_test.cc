@@ -132,10 +132,11 @@ ScopedTempDir* MotionCodecTest::dir_ = nullptr;
 MotionCodec* MotionCodecTest::codec_ = nullptr;
 
 TEST_F(MotionCodecTest, TokensOfLongAndShortClips) {
-  // accad: 183 frames at 30 fps -> 122 at 20 fps, many windows of 16; the snake: 17 frames;
-  // the CMU walk: 343 frames at 120 fps (a frame time of 0.008333) -> 58.
+  // Model frames cover the whole clip: accad: 183 frames at 30 fps (6.07 s) -> 123 at 20 fps
+  // (the last at 6.1 s), many windows of 16; the snake: 21 at 24 fps -> 18; the CMU walk: 343 frames at
+  // 120 fps (a frame time of 0.008333) -> 58.
   for (const auto& [name, frames] : std::vector<std::pair<std::string, int>>{
-           {"human_accad_walk.bvh", 122}, {"snake_walk.bvh", 17}, {"human_cmu_walk.bvh", 58}}) {
+           {"human_accad_walk.bvh", 123}, {"snake_walk.bvh", 18}, {"human_cmu_walk.bvh", 58}}) {
     const PreparedClip clip = Clip(name);
     ASSERT_EQ(clip.features.features.num_frames, frames) << name;
     auto tokens = codec_->Tokenize(clip);
@@ -174,7 +175,7 @@ TEST_F(MotionCodecTest, AClipAboveTheMemoryBoundIsAClearErrorThatSaysWhatFits) {
 }
 
 TEST_F(MotionCodecTest, EachTokenComesFromTheWindowThatOwnsIt) {
-  const PreparedClip clip = Clip("human_accad_walk.bvh");  // 122 frames, padded to 124
+  const PreparedClip clip = Clip("human_accad_walk.bvh");  // 123 frames, padded to 124
   const torch::Tensor tokens = codec_->Tokenize(clip).value();
   // Windows of 16 frames start every 12 (0, 12, ..., 96) and the last at 108. Each owns
   // the tokens up to halfway into its overlaps (rounded down to the token grid): window 0
@@ -214,7 +215,7 @@ TEST_F(MotionCodecTest, ReconstructionBlendsOverlappingWindows) {
   const PreparedClip clip = Clip("human_accad_walk.bvh");
   const torch::Tensor out = codec_->ReconstructFeatures(clip, clip.target);
   const int64_t J = clip.target.tensors.num_joints;
-  ASSERT_EQ(out.sizes(), (std::vector<int64_t>{122, J, 14}));
+  ASSERT_EQ(out.sizes(), (std::vector<int64_t>{123, J, 14}));
   EXPECT_TRUE(torch::isfinite(out).all().item<bool>());
   const torch::Tensor w0 = WindowOutput(clip, 0, 16), w1 = WindowOutput(clip, 12, 16);
   // Frames only window 0 covers are its output.
@@ -227,7 +228,7 @@ TEST_F(MotionCodecTest, ReconstructionBlendsOverlappingWindows) {
   EXPECT_GT((o - b).abs().max().item<double>(), 1e-6);
   // Frames only window 1 covers, [16, 24), are its output.
   EXPECT_TRUE(torch::allclose(out.narrow(0, 16, 8), w1.narrow(0, 4, 8), 1e-5, 1e-6));
-  // The end comes from the last window [108, 124), cut back to the clip's 122 frames.
+  // The end comes from the last window [108, 124), cut back to the clip's 123 frames.
   const torch::Tensor wl = WindowOutput(clip, 108, 16);
   EXPECT_TRUE(torch::allclose(out.narrow(0, 112, 10), wl.narrow(0, 4, 10), 1e-5, 1e-6));
   // Decoding the clip's tokens covers every padded frame.
@@ -274,15 +275,12 @@ TEST_F(MotionCodecTest, ReconstructRetargetAndDetokenizeGiveMotionsOnTheTargetRi
   auto spider = ReadBvhFile(ExampleRig("spider_walk.bvh"));
   ASSERT_TRUE(source.ok() && fox.ok() && spider.ok());
   const PreparedClip clip = Clip("human_accad_walk.bvh");
-  // The model's 20 fps grid ends within one model frame of the source's last frame.
-  const int slack = static_cast<int>(std::ceil(source->motion.fps / 20.0));
 
   auto reconstructed = codec_->Reconstruct(clip);
   ASSERT_TRUE(reconstructed.ok()) << reconstructed.status().message();
   EXPECT_EQ(reconstructed->num_joints, source->skeleton.num_joints());
   EXPECT_DOUBLE_EQ(reconstructed->fps, source->motion.fps);
-  EXPECT_LE(reconstructed->num_frames, source->motion.num_frames);
-  EXPECT_GE(reconstructed->num_frames, source->motion.num_frames - slack);
+  EXPECT_EQ(reconstructed->num_frames, source->motion.num_frames);
   EXPECT_TRUE(Finite(*reconstructed));
   EXPECT_FALSE(WriteBvhString(source->skeleton, *reconstructed).empty());
 
@@ -291,7 +289,7 @@ TEST_F(MotionCodecTest, ReconstructRetargetAndDetokenizeGiveMotionsOnTheTargetRi
   ASSERT_TRUE(retargeted.ok()) << retargeted.status().message();
   EXPECT_EQ(retargeted->num_joints, fox->skeleton.num_joints());
   EXPECT_DOUBLE_EQ(retargeted->fps, source->motion.fps);
-  EXPECT_GE(retargeted->num_frames, source->motion.num_frames - slack);
+  EXPECT_EQ(retargeted->num_frames, source->motion.num_frames);
   EXPECT_TRUE(Finite(*retargeted));
 
   const torch::Tensor tokens = codec_->Tokenize(clip).value();
@@ -301,13 +299,44 @@ TEST_F(MotionCodecTest, ReconstructRetargetAndDetokenizeGiveMotionsOnTheTargetRi
   ASSERT_TRUE(detokenized.ok()) << detokenized.status().message();
   EXPECT_EQ(detokenized->num_joints, spider->skeleton.num_joints());
   EXPECT_DOUBLE_EQ(detokenized->fps, 24.0);
-  // 122 frames at 20 fps span 6.05 s: 146 frames at 24 fps.
-  EXPECT_EQ(detokenized->num_frames, 146);
+  // 123 frames at 20 fps span 6.1 s: 147 frames at 24 fps.
+  EXPECT_EQ(detokenized->num_frames, 147);
   EXPECT_TRUE(Finite(*detokenized));
   // Without model_frames every decoded frame is kept (124 at 20 fps).
   auto all = codec_->Detokenize(tokens, spider_rig, 20.0);
   ASSERT_TRUE(all.ok());
   EXPECT_EQ(all->num_frames, 124);
+}
+
+TEST_F(MotionCodecTest, OutputsKeepTheFrameCountAndRateAskedFor) {
+  // The ACCAD walk at the rates users bring (24, 30, 100, 120 fps) and lengths that do not
+  // fall on the model's 20 fps grid: every output has the input's frames, or those asked for.
+  auto accad = ReadBvhFile(ExampleRig("human_accad_walk.bvh"));
+  ASSERT_TRUE(accad.ok());
+  const PreparedRig fox_rig = Rig("fox_walk.bvh");
+  for (const double fps : {24.0, 30.0, 100.0, 120.0}) {
+    for (const int frames : {20, 77, 121}) {
+      SCOPED_TRACE(std::to_string(fps) + " fps, " + std::to_string(frames) + " frames");
+      auto at = ResampleMotion(accad->motion, fps, frames);
+      ASSERT_TRUE(at.ok());
+      auto clip = codec_->PrepareClip(accad->skeleton, *at, "walk");
+      ASSERT_TRUE(clip.ok()) << clip.status().message();
+      auto reconstructed = codec_->Reconstruct(*clip);
+      ASSERT_TRUE(reconstructed.ok()) << reconstructed.status().message();
+      EXPECT_EQ(reconstructed->num_frames, frames);
+      EXPECT_DOUBLE_EQ(reconstructed->fps, fps);
+      auto retargeted = codec_->Retarget(*clip, fox_rig);
+      ASSERT_TRUE(retargeted.ok()) << retargeted.status().message();
+      EXPECT_EQ(retargeted->num_frames, frames);
+      EXPECT_DOUBLE_EQ(retargeted->fps, fps);
+      const torch::Tensor tokens = codec_->Tokenize(*clip).value();
+      auto detokenized = codec_->Detokenize(tokens, fox_rig, fps,
+                                            clip->features.features.num_frames, frames);
+      ASSERT_TRUE(detokenized.ok()) << detokenized.status().message();
+      EXPECT_EQ(detokenized->num_frames, frames);
+      EXPECT_DOUBLE_EQ(detokenized->fps, fps);
+    }
+  }
 }
 
 TEST_F(MotionCodecTest, TargetRigsNeedNoMotion) {
