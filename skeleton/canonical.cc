@@ -353,7 +353,234 @@ Eigen::Quaterniond Conjugated(const Eigen::Quaterniond& c, const Eigen::Quaterni
   return (c * q * c.conjugate()).normalized();
 }
 
+// ---- Standing reference pose ----------------------------------------------------------
+
+// 0 at or below `full` degrees, 1 at or above `none`, smooth between: how much a bone is NOT
+// straightened, so a rule has no jump where a clip's mean crosses a threshold.
+double Keep(double angle_deg, double full, double none) {
+  if (angle_deg <= full) return 0;
+  if (angle_deg >= none) return 1;
+  const double x = (angle_deg - full) / (none - full);
+  return x * x * (3 - 2 * x);
+}
+
+// Signed rotation about `up` from horizontal `from` to horizontal `to`.
+Eigen::Quaterniond TurnAbout(const Eigen::Vector3d& up, const Eigen::Vector3d& from,
+                             const Eigen::Vector3d& to) {
+  const double angle = std::atan2(from.cross(to).dot(up), from.dot(to));
+  return Eigen::Quaterniond(Eigen::AngleAxisd(angle, up));
+}
+
+PoseGeometry FrameGeometry(const Skeleton& s, const WorldMotion& world, int t, int motion_root) {
+  PoseGeometry g;
+  g.skeleton = &s;
+  g.motion_root = motion_root;
+  g.points.reserve(s.num_joints() + s.end_sites.size());
+  for (int j = 0; j < s.num_joints(); ++j) g.points.push_back(world.position(t, j));
+  for (int e = 0; e < world.num_end_sites; ++e) g.points.push_back(world.end_site(t, e));
+  return g;
+}
+
+// Up of a clip in a file of either convention, Y up or Z up (nobody authors a rig upside down
+// or on its side). First the ground: the body touches it in nearly every frame, so the lowest
+// point along up stays level while along a horizontal axis it moves as the body travels, falls
+// or swings (a death clip that ends lying down, which fools the legs, keeps its ground). When
+// the ground does not tell, the legs vote frame by frame; then the flatter extent; then +Y.
+Eigen::Vector3d DetectUpOfMotion(const Skeleton& s, const WorldMotion& world, int m,
+                                 std::string* source) {
+  const int frames = world.num_frames;
+  const Eigen::Vector3d candidates[2] = {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()};
+  double spread[2] = {0, 0}, extent[2] = {0, 0}, size = 0;
+  int votes[2] = {0, 0};
+  const RigProfile none;
+  for (int c = 0; c < 2; ++c) {
+    double sum = 0, sum2 = 0;
+    for (int t = 0; t < frames; ++t) {
+      const PoseGeometry g = FrameGeometry(s, world, t, m);
+      double lo = 1e300, hi = -1e300;
+      Eigen::Vector3d box_lo = Eigen::Vector3d::Constant(1e300), box_hi = -box_lo;
+      for (size_t i = 0; i < g.points.size(); ++i) {
+        if (!g.InCanonicalPart(static_cast<int>(i))) continue;
+        const double h = candidates[c].dot(g.points[i]);
+        lo = std::min(lo, h);
+        hi = std::max(hi, h);
+        box_lo = box_lo.cwiseMin(g.points[i]);
+        box_hi = box_hi.cwiseMax(g.points[i]);
+      }
+      sum += lo;
+      sum2 += lo * lo;
+      extent[c] += hi - lo;
+      if (c == 0) {
+        size += (box_hi - box_lo).norm();
+        const Axes axes = DetectAxes(g, none);
+        if (axes.up_source == "legs") {
+          for (int k = 0; k < 2; ++k) votes[k] += axes.up.isApprox(candidates[k]) ? 1 : 0;
+        }
+      }
+    }
+    const double mean = sum / frames;
+    spread[c] = std::sqrt(std::max(0.0, sum2 / frames - mean * mean));
+  }
+  size /= frames;
+  // The ground tells when one axis keeps it level (within 2% of the body's size) and the
+  // other moves at least three times as much; the legs tell by a two-thirds majority of the
+  // frames that show them. Where both tell and disagree (a flier's ground, a lying body's
+  // legs), or neither does, +Y, the more common convention.
+  int ground = -1, legs = -1;
+  for (int c = 0; c < 2; ++c) {
+    const double other = spread[1 - c];
+    if (spread[c] < 0.02 * size && other > 3 * spread[c] && other > 0.02 * size) ground = c;
+  }
+  const int voted = votes[0] + votes[1];
+  for (int c = 0; c < 2; ++c) {
+    if (voted > 0 && 3 * votes[c] >= 2 * voted) legs = c;
+  }
+  (void)extent;
+  if (ground >= 0 && (legs < 0 || legs == ground)) {
+    *source = legs == ground ? "ground and legs" : "ground";
+    return candidates[ground];
+  }
+  if (legs >= 0 && ground < 0) {
+    *source = "legs";
+    return candidates[legs];
+  }
+  *source = ground >= 0 ? "default (ground and legs disagree)" : "default";
+  return candidates[0];
+}
+
 }  // namespace
+
+StandingPose DeriveStandingPose(const Skeleton& s, const Motion& motion, int m,
+                                const std::optional<Eigen::Vector3d>& known_up) {
+  const int n = s.num_joints();
+  // Up to 120 evenly spaced frames: the pose is a mean, a clip's length adds nothing to it.
+  Motion sampled = motion.num_frames > 0 ? Motion() : Motion::RestPose(s, 1, 30);
+  if (motion.num_frames > 0) {
+    const int count = std::min(motion.num_frames, 120);
+    sampled.fps = motion.fps;
+    sampled.num_frames = count;
+    sampled.num_joints = n;
+    for (int k = 0; k < count; ++k) {
+      const int t = count == 1 ? 0
+                               : static_cast<int>((static_cast<long long>(k) * (motion.num_frames - 1)) /
+                                                  (count - 1));
+      for (int j = 0; j < n; ++j) {
+        sampled.rotations.push_back(motion.rotation(t, j));
+        sampled.translations.push_back(motion.translation(t, j));
+      }
+    }
+  }
+  const WorldMotion world = ForwardKinematics(s, sampled);
+  const int frames = world.num_frames;
+  StandingPose out;
+
+  // Up: the axis the legs point away from, by a vote over the frames (a frame or two of a
+  // crawl or a fall does not turn the world).
+  RigProfile none;
+  if (known_up) {
+    out.up = known_up->normalized();
+    out.up_source = "profile";
+  } else {
+    out.up = DetectUpOfMotion(s, world, m, &out.up_source);
+  }
+  const Eigen::Vector3d up = out.up;
+  RigProfile with_up;
+  with_up.up = up;
+  const Eigen::Vector3d forward = DetectAxes(FrameGeometry(s, world, 0, m), with_up).forward;
+
+  // Each frame turned about up so that the motion root faces as in frame 0: the root-local
+  // direction that pointed forward in frame 0, followed through the clip.
+  const Eigen::Vector3d root_local = world.rotation(0, m).conjugate() * forward;
+  std::vector<Eigen::Quaterniond> heading(frames, Eigen::Quaterniond::Identity());
+  for (int t = 1; t < frames; ++t) {
+    const Eigen::Vector3d h = Horizontal(world.rotation(t, m) * root_local, up);
+    heading[t] = h.norm() < 0.3 ? heading[t - 1] : TurnAbout(up, h.normalized(), forward);
+  }
+
+  // Mean world rotation of each joint over the heading-aligned frames (the chordal mean:
+  // quaternions on one hemisphere, summed, normalised). A rest-pose change multiplies every
+  // frame's world rotation on the right by one rotation, and so the mean: the mean pose's
+  // positions do not depend on the rest pose.
+  std::vector<Eigen::Quaterniond> mean(n);
+  for (int j = 0; j < n; ++j) {
+    if (j < m) {
+      mean[j] = world.rotation(0, j);
+      continue;
+    }
+    Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+    const Eigen::Quaterniond first = heading[0] * world.rotation(0, j);
+    for (int t = 0; t < frames; ++t) {
+      Eigen::Quaterniond q = heading[t] * world.rotation(t, j);
+      if (q.coeffs().dot(first.coeffs()) < 0) q.coeffs() = -q.coeffs();
+      sum += q.coeffs();
+    }
+    mean[j] = Eigen::Quaterniond(sum.normalized());
+    if (!(sum.norm() > 1e-9)) mean[j] = first;
+  }
+
+  // Limbs hang: a bone of a side chain below its first joint (upper arm, forearm, hand, thigh,
+  // shin, the segments of a spider's leg), whose mean points down or out to the side, is turned
+  // straight down, keeping its twist. The first bone of a chain (clavicle, hip) keeps its mean
+  // so the rig keeps its width. Bones pointing forward (feet) keep theirs unless nearly down.
+  std::vector<int> side_depth(n, -1);
+  for (const auto& [l, r] : FindSidePairs(s)) side_depth[l] = side_depth[r] = 0;
+  for (int j = 0; j < n; ++j) {
+    const int p = s.parents[j];
+    if (side_depth[j] >= 0 && p >= 0 && side_depth[p] >= 0) side_depth[j] = side_depth[p] + 1;
+  }
+  const Eigen::Vector3d left = up.cross(forward).normalized();
+  std::vector<Eigen::Quaterniond> reference = mean;
+  int straightened = 0;
+  for (int j = m; j < n; ++j) {
+    if (side_depth[j] < 1) continue;
+    const std::vector<int> children = s.Children(j);
+    Eigen::Vector3d bone = Eigen::Vector3d::Zero();
+    int sites = 0;
+    for (const EndSite& e : s.end_sites) {
+      if (e.parent == j) {
+        bone = e.offset;
+        ++sites;
+      }
+    }
+    if (children.size() + sites != 1) continue;
+    if (children.size() == 1) bone = s.offsets[children[0]];
+    if (children.size() == 1 && s.HasPositionChannels(children[0])) {
+      // Bandai's position channels hold the OFFSET; the frames' mean is what the bone is.
+      Eigen::Vector3d t_sum = Eigen::Vector3d::Zero();
+      for (int t = 0; t < frames; ++t) t_sum += sampled.translation(t, children[0]);
+      bone = t_sum / frames;
+    }
+    if (!(bone.norm() > 0)) continue;
+    const Eigen::Vector3d b = (mean[j] * bone).normalized();
+    const double angle = std::acos(std::clamp(-b.dot(up), -1.0, 1.0)) * 180 / M_PI;
+    const bool sideways = std::abs(b.dot(left)) >= std::abs(b.dot(forward));
+    const double keep = sideways ? Keep(angle, 100, 130) : Keep(angle, 45, 70);
+    if (keep >= 1) continue;
+    const Eigen::Quaterniond down = Eigen::Quaterniond::FromTwoVectors(b, -up);
+    reference[j] = (Eigen::Quaterniond::Identity().slerp(1 - keep, down) * mean[j]).normalized();
+    ++straightened;
+  }
+
+  // Local rotations from the world ones; translations: the frames' mean (the root's: frame 0).
+  out.pose = RestPose(s);
+  for (int j = 0; j < n; ++j) {
+    const int p = s.parents[j];
+    out.pose.rotations[j] =
+        (p < 0 ? reference[j] : reference[p].conjugate() * reference[j]).normalized();
+    if (j <= m) {
+      out.pose.translations[j] = sampled.translation(0, j);
+      continue;
+    }
+    Eigen::Vector3d t_sum = Eigen::Vector3d::Zero();
+    for (int t = 0; t < frames; ++t) t_sum += sampled.translation(t, j);
+    out.pose.translations[j] = t_sum / frames;
+  }
+  out.note = "standing, from " + std::to_string(frames) + (frames == 1 ? " frame" : " frames") +
+             (motion.num_frames == 0 ? " (rest pose)" : "") + ", " + std::to_string(straightened) +
+             " limb bones straightened";
+  return out;
+}
+
 
 Result<int> FindMotionRoot(const Skeleton& skeleton, const Motion& motion,
                            const std::string& pinned_name) {
@@ -459,6 +686,8 @@ Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& moti
 
   // Reference pose.
   const ReferencePoseSpec& spec = profile.reference_pose;
+  std::optional<Eigen::Vector3d> standing_up;  // the up a standing pose was derived with
+  std::string standing_up_source;
   switch (spec.kind) {
     case ReferencePoseKind::kAuto:
       if (motion.num_frames == 0 || PlausibleRest(source, motion, m)) {
@@ -473,9 +702,17 @@ Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& moti
       rig.reference = RestPose(source);
       rig.reference_source = "rest";
       break;
+    case ReferencePoseKind::kStanding: {
+      StandingPose standing = DeriveStandingPose(source, motion, m, profile.up);
+      rig.reference = std::move(standing.pose);
+      rig.reference_source = standing.note;
+      standing_up = standing.up;
+      standing_up_source = standing.up_source;
+      break;
+    }
     case ReferencePoseKind::kFrame:
     case ReferencePoseKind::kPinned: {
-      Result<Pose> pose = ResolvePinnedOrFramePose(spec, source, motion);
+      Result<Pose> pose = ResolvePinnedOrFramePose(spec, source, motion, &rig.warnings);
       if (!pose.ok()) {
         return pose.status().WithPrefix(profile.file.empty() ? profile.name : profile.file);
       }
@@ -492,11 +729,13 @@ Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& moti
 
   // Axes and the rotation C (rows: left, up, forward).
   const PoseGeometry geometry = Geometry(source, rig.reference, m);
-  const Axes axes = DetectAxes(geometry, profile);
+  RigProfile axes_profile = profile;
+  if (standing_up) axes_profile.up = standing_up;
+  const Axes axes = DetectAxes(geometry, axes_profile);
   rig.up = axes.up.normalized();
   rig.forward = axes.forward;
   rig.left = rig.up.cross(rig.forward).normalized();
-  rig.up_source = axes.up_source;
+  rig.up_source = standing_up ? standing_up_source : axes.up_source;
   rig.forward_source = axes.forward_source;
   rig.source_to_canonical.row(0) = rig.left.transpose();
   rig.source_to_canonical.row(1) = rig.up.transpose();
@@ -516,6 +755,22 @@ Result<CanonicalRig> MakeCanonicalRig(const Skeleton& source, const Motion& moti
                          ")");
   }
   rig.height = profile.height ? *profile.height : rig.measured_height;
+  if ((standing_up || spec.derived_standing) && !profile.height) {
+    // A body that lies flat (a fish on its side, an anglerfish, a snake) measures by a quarter
+    // of its length or width where that is more than its height: its features stay within the
+    // range of the rest instead of hundreds of deviations out.
+    double length = 0;
+    for (const Eigen::Vector3d& axis : {rig.left, rig.forward}) {
+      double a = 1e300, b = -1e300;
+      for (size_t i = 0; i < geometry.points.size(); ++i) {
+        if (!geometry.InCanonicalPart(static_cast<int>(i))) continue;
+        a = std::min(a, axis.dot(geometry.points[i]));
+        b = std::max(b, axis.dot(geometry.points[i]));
+      }
+      length = std::max(length, b - a);
+    }
+    rig.height = std::max(rig.height, 0.25 * length);
+  }
 
   // Which translations are animated: position channels whose values leave the OFFSET.
   rig.animated_translation.assign(n, false);

@@ -52,14 +52,36 @@ struct CanonicalRig {
   Eigen::Matrix3d source_to_canonical = Eigen::Matrix3d::Identity();  // C
 
   // Source units: the profile's pinned height, else the vertical extent of the reference pose
-  // (End Sites included); measured_height is always the latter.
+  // (End Sites included; a standing pose: at least a quarter of its length or width);
+  // measured_height is always the vertical extent.
   double height = 1.0;
   double measured_height = 1.0;
   std::optional<double> cm_per_unit;
   // Joints (source indices) whose local translation is carried as animated (position channels
   // in the canonical skeleton).
   std::vector<bool> animated_translation;  // [J]
+  // What the rig's profile could not say and was filled in (joints its pinned pose lacks).
+  std::vector<std::string> warnings;
 };
+
+// A standing pose of a rig, comparable across rigs, derived from its motion: each joint's mean
+// world rotation over the clip's frames (each frame turned about up to face as frame 0 does),
+// with the bones of side chains below their first joint (arms, legs, a spider's leg segments)
+// that hang or stand out sideways turned straight down, keeping their twist. Only world
+// rotations and positions of the frames enter, so the pose, and the canonical features measured
+// from it, are the same whatever the file's rest pose, up axis, unit, Euler orders and naming
+// convention (side tokens and leg words must still be readable for up and facing).
+// `known_up` (a profile's) replaces the detection. No frames: the rest pose, straightened.
+struct StandingPose {
+  Pose pose;                 // on the source skeleton
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY();
+  // "profile", else +Y or +Z by "ground" (the one along which the clip's lowest point stays
+  // level) and "legs" (the vote of the frames' legs), or "default" (+Y)
+  std::string up_source;
+  std::string note;          // what it was made from (CanonicalRig::reference_source)
+};
+StandingPose DeriveStandingPose(const Skeleton& skeleton, const Motion& motion, int motion_root,
+                                const std::optional<Eigen::Vector3d>& known_up = std::nullopt);
 
 // The motion root of `skeleton` in `motion`: walking down from joint 0 through joints that are
 // static (constant rotation and translation in every frame), have one child joint and no End

@@ -51,6 +51,8 @@ const char* ReferencePoseKindName(ReferencePoseKind kind) {
       return "frame";
     case ReferencePoseKind::kPinned:
       return "pinned";
+    case ReferencePoseKind::kStanding:
+      return "standing";
   }
   return "?";
 }
@@ -63,6 +65,15 @@ bool RigProfile::Matches(const Skeleton& skeleton) const {
 }
 
 RigProfile DefaultRigProfile() { return RigProfile(); }
+
+RigProfile StandingIntake(const RigProfile& profile) {
+  RigProfile out = profile;
+  out.forward.reset();
+  out.height.reset();
+  out.reference_pose = ReferencePoseSpec();
+  out.reference_pose.kind = ReferencePoseKind::kStanding;
+  return out;
+}
 
 Eigen::Vector3d RestExtent(const Skeleton& skeleton) {
   const WorldMotion rest = RestPoseWorld(skeleton);
@@ -232,9 +243,12 @@ class Reader {
         spec->kind = ReferencePoseKind::kFrame;
       } else if (kind == "pinned") {
         spec->kind = ReferencePoseKind::kPinned;
+      } else if (kind == "standing") {
+        spec->kind = ReferencePoseKind::kStanding;
       } else {
         return Error(Join(path, "from"), node["from"],
-                     "expected auto, rest, frame or pinned, got '" + EscapeForMessage(kind) + "'");
+                     "expected auto, rest, frame, pinned or standing, got '" +
+                         EscapeForMessage(kind) + "'");
       }
     } else if (node["rotations"]) {
       spec->kind = ReferencePoseKind::kPinned;
@@ -499,9 +513,10 @@ const RigProfile* FindRigProfileByName(const std::vector<RigProfile>& profiles,
 }
 
 Result<Pose> ResolvePinnedOrFramePose(const ReferencePoseSpec& spec, const Skeleton& skeleton,
-                                      const Motion& motion) {
+                                      const Motion& motion, std::vector<std::string>* warnings) {
   switch (spec.kind) {
     case ReferencePoseKind::kAuto:
+    case ReferencePoseKind::kStanding:
     case ReferencePoseKind::kRest:
       return RestPose(skeleton);
     case ReferencePoseKind::kFrame:
@@ -515,11 +530,14 @@ Result<Pose> ResolvePinnedOrFramePose(const ReferencePoseSpec& spec, const Skele
       break;
   }
   Pose pose = RestPose(skeleton);
+  std::vector<std::string> missing;
   for (int j = 0; j < skeleton.num_joints(); ++j) {
     auto it = spec.rotations_deg.find(skeleton.names[j]);
     if (it == spec.rotations_deg.end()) {
-      return Status::Error("reference_pose.rotations has no entry for joint '" + skeleton.names[j] +
-                           "'");
+      // A rig of the profile's kind with joints the profile never saw (a CMU rig with
+      // fingers): those keep their rest rotation, which the caller is told about.
+      missing.push_back(skeleton.names[j]);
+      continue;
     }
     pose.rotations[j] = EulerToQuaternion(it->second, spec.euler_order);
     auto tr = spec.translations.find(skeleton.names[j]);
@@ -534,6 +552,14 @@ Result<Pose> ResolvePinnedOrFramePose(const ReferencePoseSpec& spec, const Skele
     if (skeleton.Find(joint) < 0) {
       return Status::Error("reference_pose.translations." + joint + ": no such joint in the rig");
     }
+  }
+  if (!missing.empty() && warnings != nullptr) {
+    std::string list;
+    for (size_t i = 0; i < missing.size() && i < 8; ++i) list += (i ? ", " : "") + missing[i];
+    if (missing.size() > 8) list += ", ...";
+    warnings->push_back("reference_pose.rotations has no entry for " +
+                        std::to_string(missing.size()) + " joint(s) of the rig (" + list +
+                        "): they keep their rest rotation");
   }
   return pose;
 }

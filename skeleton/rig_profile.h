@@ -55,6 +55,9 @@ enum class ReferencePoseKind {
   kRest,    // the BVH rest pose (all rotations zero)
   kFrame,   // frame `frame` of the motion handed in
   kPinned,  // the per-joint angles stored in the profile (same for every clip of the rig)
+  // A standing pose derived from the motion (StandingReferencePose in canonical.h): the same
+  // for a clip whatever the file's rest pose, axes, unit, Euler orders and naming convention.
+  kStanding,
 };
 const char* ReferencePoseKindName(ReferencePoseKind kind);
 
@@ -65,6 +68,9 @@ struct ReferencePoseSpec {
   EulerOrder euler_order = {2, 0, 1};  // ZXY
   std::map<std::string, Eigen::Vector3d> rotations_deg;
   std::map<std::string, Eigen::Vector3d> translations;
+  // A pinned pose that a standing derivation made (the corpus pools one per rig): the rig is
+  // measured as a standing pose is (MakeCanonicalRig). Not read from or written to YAML.
+  bool derived_standing = false;
 };
 
 struct RigProfile {
@@ -83,6 +89,11 @@ struct RigProfile {
 
 // The profile of a rig nobody described: axes detected, reference pose auto, unit unknown.
 RigProfile DefaultRigProfile();
+// The profile as the standing intake (tokenizer data.reference "standing") uses it: its
+// motion root, unit and up axis, with the reference pose derived from the motion
+// (ReferencePoseKind::kStanding) and the facing and height measured in it. Of
+// DefaultRigProfile(): a user's rig as it arrives.
+RigProfile StandingIntake(const RigProfile& profile = DefaultRigProfile());
 
 // `name` is used in error messages in place of a path.
 Result<RigProfile> ParseRigProfile(const std::string& yaml_text, const std::string& name);
@@ -104,8 +115,10 @@ Eigen::Vector3d RestExtent(const Skeleton& skeleton);
 
 // The pose a spec pins, resolved on `skeleton` (and `motion` for kFrame). kAuto is resolved by
 // the caller (canonical.h) because it needs the geometry tests. Errors name the joint.
+// Joints of the rig the pinned pose lacks keep their rest rotation, with a line in `warnings`.
 Result<Pose> ResolvePinnedOrFramePose(const ReferencePoseSpec& spec, const Skeleton& skeleton,
-                                      const Motion& motion);
+                                      const Motion& motion,
+                                      std::vector<std::string>* warnings = nullptr);
 // A spec of kind kPinned holding `pose` (angles in `order`); translations are stored only
 // where they leave the joint's OFFSET (by more than 1e-6 of the largest offset).
 ReferencePoseSpec PinPose(const Skeleton& skeleton, const Pose& pose, const EulerOrder& order,

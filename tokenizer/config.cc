@@ -50,6 +50,7 @@ std::vector<ConfigField> Fields(TokenizerConfig& c) {
       {"data", "contact_speed", &d.contact_speed},
       {"data", "creature_share", &d.creature_share},
       {"data", "root_travel", &d.root_travel},
+      {"data", "reference", &d.reference},
       {"loss", "rotation", &l.rotation},
       {"loss", "root", &l.root},
       {"loss", "translation", &l.translation},
@@ -92,6 +93,9 @@ Status TokenizerConfig::Validate() const {
     return err("model.heads", "must divide model.width (" + std::to_string(model.width) + ")");
   }
   if (model.ff_mult < 1) return err("model.ff_mult", "must be at least 1");
+  if (data.reference != "profile" && data.reference != "standing") {
+    return err("data.reference", "must be profile or standing, got '" + data.reference + "'");
+  }
   if (model.encoder_blocks < 0 || model.decoder_blocks < 0) {
     return err("model.encoder_blocks", "block counts must be >= 0");
   }
@@ -180,7 +184,8 @@ std::string TokenizerConfigToYaml(const TokenizerConfig& config) {
                         (f.key == "reference_variants" &&
                          copy.train.reference_variants == defaults.reference_variants) ||
                         (f.key == "weight_average" &&
-                         copy.train.weight_average == defaults.weight_average);
+                         copy.train.weight_average == defaults.weight_average) ||
+                        (f.key == "reference" && copy.data.reference == DataConfig().reference);
                }),
                fields.end());
   return ConfigFieldsToYaml(fields);

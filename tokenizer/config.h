@@ -49,6 +49,11 @@ struct DataConfig {
   double contact_speed = 0.5;
   double creature_share = 0.5; // fraction of the sampled rigs that are not human
   bool root_travel = true;     // move the root of in-place creature loops (skeleton/root_travel.h)
+  // Where each rig's reference pose comes from. "profile": the rig profile's (configs/rigs),
+  // else rest or frame 0, as models before 0.3 were trained. "standing": derived from the
+  // motion for every rig (DeriveStandingPose), profiles giving only the motion root, unit and
+  // up axis: the way a user's rig arrives, so training meets what users bring.
+  std::string reference = "profile";
 };
 
 struct LossConfig {

@@ -119,7 +119,9 @@ std::string CacheKey(const std::vector<Selected>& clips, const tokenizer::DataCo
   std::ostringstream out;
   out.precision(17);
   out << "v" << kCacheVersion << " fps " << d.fps << " ch " << d.contact_height << " cs "
-      << d.contact_speed << " min " << d.min_frames << " travel " << d.root_travel << "\n";
+      << d.contact_speed << " min " << d.min_frames << " travel " << d.root_travel;
+  if (d.reference != tokenizer::DataConfig().reference) out << " reference " << d.reference;
+  out << "\n";
   for (const Selected& c : clips) {
     out << c.file << '|' << c.split << '|' << c.species << '|' << c.family << '|' << c.skeleton
         << '|' << FileStamp(c.path) << '|' << Join(c.captions);
@@ -275,6 +277,64 @@ Result<Corpus> ReadCache(const std::string& path, const std::string& key) {
 std::string DefaultProfilesDir() { return std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs"; }
 std::string DefaultManifest() { return std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl"; }
 
+namespace {
+
+// The standing pose of each manifest skeleton (a rig shared by many clips), from frames of its
+// training clips pooled: one reference, so one canonical rig, for every clip of it, as a pinned
+// profile did. Up to 40 frames of each clip; clips whose joints differ from the first's are left
+// out of the pool. Rigs without training clips get none (each clip derives its own).
+Result<std::map<std::string, RigProfile>> PooledStandingProfiles(
+    const std::vector<Selected>& selected, const std::vector<RigProfile>& profiles, double fps) {
+  struct Pool {
+    Skeleton skeleton;
+    RigProfile profile;
+    Motion motion;
+  };
+  std::map<std::string, Pool> pools;
+  for (const Selected& c : selected) {
+    if (c.split != "train" || c.skeleton.empty()) continue;
+    auto bvh = ReadBvhFile(c.path);
+    if (!bvh.ok()) return bvh.status();
+    if (bvh->motion.num_frames < 2) continue;
+    auto resampled = ResampleMotion(bvh->motion, fps);
+    if (!resampled.ok()) return resampled.status().WithPrefix(c.path);
+    auto [it, added] = pools.try_emplace(c.skeleton);
+    Pool& pool = it->second;
+    if (added) {
+      pool.skeleton = bvh->skeleton;
+      pool.profile = StandingIntake(ChooseRigProfile(profiles, bvh->skeleton, c.skeleton));
+      pool.motion.fps = fps;
+      pool.motion.num_joints = bvh->skeleton.num_joints();
+    } else if (bvh->skeleton.names != pool.skeleton.names) {
+      continue;
+    }
+    const int count = std::min(resampled->num_frames, 40);
+    for (int k = 0; k < count; ++k) {
+      const int t = count == 1 ? 0 : k * (resampled->num_frames - 1) / (count - 1);
+      for (int j = 0; j < pool.motion.num_joints; ++j) {
+        pool.motion.rotations.push_back(resampled->rotation(t, j));
+        pool.motion.translations.push_back(resampled->translation(t, j));
+      }
+      ++pool.motion.num_frames;
+    }
+  }
+  std::map<std::string, RigProfile> out;
+  for (auto& [name, pool] : pools) {
+    auto m = FindMotionRoot(pool.skeleton, pool.motion, pool.profile.motion_root);
+    if (!m.ok()) return m.status().WithPrefix("skeleton " + name);
+    const StandingPose standing = DeriveStandingPose(pool.skeleton, pool.motion, *m, pool.profile.up);
+    RigProfile profile = pool.profile;
+    profile.up = standing.up;
+    profile.reference_pose =
+        PinPose(pool.skeleton, standing.pose, EulerOrder{2, 0, 1}, name + ": " + standing.note);
+    profile.reference_pose.derived_standing = true;
+    out[name] = profile;
+  }
+  return out;
+}
+
+}  // namespace
+
 RigProfile ChooseRigProfile(const std::vector<RigProfile>& profiles, const Skeleton& skeleton,
                             const std::string& name) {
   if (!name.empty()) {
@@ -361,6 +421,13 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
   auto profiles = LoadRigProfiles(options.profiles_dir.empty() ? DefaultProfilesDir()
                                                                : options.profiles_dir);
   if (!profiles.ok()) return profiles.status();
+  const bool standing = data.reference == "standing";
+  std::map<std::string, RigProfile> pooled;
+  if (standing) {
+    auto made = PooledStandingProfiles(*selected, *profiles, data.fps);
+    if (!made.ok()) return made.status();
+    pooled = std::move(made).value();
+  }
   FeatureOptions feature_options;
   feature_options.contact_height = data.contact_height;
   feature_options.contact_speed = data.contact_speed;
@@ -385,7 +452,14 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
                                " frames at the model fps, under data.min_frames");
       continue;
     }
-    const RigProfile profile = ChooseRigProfile(*profiles, bvh->skeleton, c.skeleton);
+    RigProfile profile = ChooseRigProfile(*profiles, bvh->skeleton, c.skeleton);
+    if (standing) {
+      auto it = pooled.find(c.skeleton);
+      profile = it != pooled.end() && it->second.reference_pose.rotations_deg.size() ==
+                                          static_cast<size_t>(bvh->skeleton.num_joints())
+                    ? it->second
+                    : StandingIntake(profile);
+    }
     auto clip = EncodeClip(bvh->skeleton, *resampled, profile, c.path, feature_options);
     if (!clip.ok()) return clip.status();
     if (data.root_travel && c.family != "human" &&

@@ -226,7 +226,7 @@ Result<VariantRig> MakeReferenceVariant(const CorpusRig& base, int base_index, i
                                         const VariantRig* shape, const Corpus& corpus,
                                         const std::vector<int>& clips, uint64_t seed,
                                         const FeatureStats& stats, int text_dim,
-                                        Embeddings* embeddings) {
+                                        Embeddings* embeddings, bool standing) {
   std::mt19937_64 rng(Fnv1a(base.key, seed * 1000003ULL + 7777ULL + static_cast<uint64_t>(i)));
   const CorpusClip& clip =
       corpus.clips[clips[std::uniform_int_distribution<size_t>(0, clips.size() - 1)(rng)]];
@@ -242,13 +242,15 @@ Result<VariantRig> MakeReferenceVariant(const CorpusRig& base, int base_index, i
     for (int j = 0; j < base.skeleton.num_joints(); ++j) v.source_of.push_back(j);
   }
   const Skeleton shape_rig = v.rig.skeleton;
-  // one frame: its frame rate does not enter its pose
-  auto motion = FeaturesToMotion(base, clip.features.narrow(0, frame, 1), 20);
+  // one frame: its frame rate does not enter its pose; the standing intake takes the clip
+  // (up to 200 frames: its pose is a mean)
+  const int64_t frames = standing ? std::min<int64_t>(clip.frames(), 200) : 1;
+  auto motion = FeaturesToMotion(base, clip.features.narrow(0, standing ? 0 : frame, frames), 20);
   if (!motion.ok()) return motion.status().WithPrefix(clip.file);
   RigProfile unprofiled = DefaultRigProfile();
   unprofiled.name = base.name + " reference variant " + std::to_string(i);
   unprofiled.motion_root = shape_rig.names[0];
-  unprofiled.reference_pose.kind = ReferencePoseKind::kFrame;
+  unprofiled.reference_pose.kind = standing ? ReferencePoseKind::kStanding : ReferencePoseKind::kFrame;
   unprofiled.reference_pose.frame = 0;
   auto canonical =
       MakeCanonicalRig(shape_rig, CarryOntoShape(base, v, shape_rig, *motion), unprofiled);
@@ -264,7 +266,7 @@ Result<VariantRig> MakeReferenceVariant(const CorpusRig& base, int base_index, i
   v.rig.skeleton = out;
   v.rig.key = base.key + "/reference" + std::to_string(i);
   v.rig.name = base.name + " reference variant " + std::to_string(i) + " (" + clip.file +
-               " frame " + std::to_string(frame) + ")";
+               (standing ? " standing" : " frame " + std::to_string(frame)) + ")";
   v.rig.height *= canonical->height;
   v.reference = std::move(canonical).value();
   Status finished = DescribeVariant(&v, stats, text_dim, embeddings);
@@ -288,7 +290,8 @@ std::string OtherSideConvention(const std::string& name) {
 
 Result<std::vector<std::vector<VariantRig>>> MakeVariantRigs(
     const Corpus& corpus, int per_rig, uint64_t seed, const FeatureStats& stats, int text_dim,
-    text::SentenceEncoder* encoder, int reference_per_rig, const std::vector<int>& pose_clips) {
+    text::SentenceEncoder* encoder, int reference_per_rig, const std::vector<int>& pose_clips,
+    bool standing) {
   if (encoder == nullptr) return Status::Error("rig variants: no sentence encoder");
   std::vector<std::vector<VariantRig>> all(corpus.rigs.size());
   Embeddings embeddings(corpus, encoder, text_dim);
@@ -308,7 +311,7 @@ Result<std::vector<std::vector<VariantRig>>> MakeVariantRigs(
     for (int i = 0; i < reference_per_rig && !clips.empty(); ++i) {
       const VariantRig* shape = per_rig > 0 ? &all[r][i % per_rig] : nullptr;
       auto v = MakeReferenceVariant(corpus.rigs[r], static_cast<int>(r), i, shape, corpus, clips,
-                                    seed, stats, text_dim, &embeddings);
+                                    seed, stats, text_dim, &embeddings, standing);
       if (!v.ok()) return v.status();
       all[r].push_back(std::move(v).value());
     }

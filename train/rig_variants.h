@@ -63,11 +63,12 @@ struct VariantRig {
 // variants whose poses come from frames of `pose_clips` (corpus clip indices: the training
 // clips) of that rig; a rig without such clips gets none. A function of (seed, rig key, k)
 // and the clips only. Joint descriptions are the describer's (a base rig's overrides file
-// does not apply).
+// does not apply). `standing` (the standing intake): each reference-pose variant's reference
+// is the standing pose derived from one whole clip, as a user's single file gets it.
 Result<std::vector<std::vector<VariantRig>>> MakeVariantRigs(
     const Corpus& corpus, int per_rig, uint64_t seed, const FeatureStats& stats, int text_dim,
     text::SentenceEncoder* encoder, int reference_per_rig = 0,
-    const std::vector<int>& pose_clips = {});
+    const std::vector<int>& pose_clips = {}, bool standing = false);
 
 // Raw F_m windows [b, T, J, 26] of `base` at `fps` -> the same motion on `variant`:
 // [b, T, J', 26].

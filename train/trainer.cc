@@ -280,6 +280,8 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     tokenizer::TokenizerConfig merged = source->config();
     merged.train = config->train;
     merged.loss = config->loss;
+    // The intake is the corpus's: a run may move a model to the standing reference poses.
+    merged.data.reference = config->data.reference;
     if (tokenizer::TokenizerConfigToYaml(merged) != tokenizer::TokenizerConfigToYaml(*config)) {
       log << "init-from: model, bottleneck and data sections come from " << o.init_from << "\n";
     }
@@ -322,7 +324,7 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     const auto began = Clock::now();
     auto made = MakeVariantRigs(*corpus, cfg.train.rig_variants, o.seed, model->stats(),
                                 cfg.model.text_dim, encoder->get(), cfg.train.reference_variants,
-                                train_clips);
+                                train_clips, cfg.data.reference == "standing");
     if (!made.ok()) return made.status().WithPrefix("train.rig_variants");
     variants.rigs = std::move(made).value();
     log << "rig variants: " << cfg.train.rig_variants << " shape and "

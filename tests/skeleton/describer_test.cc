@@ -802,6 +802,9 @@ TEST(DescriberRealDataTest, TextsNameFunctionsNotSpecies) {
     }
   }
   species.erase("white");  // "white horse": the colour is no species
+  // Quaternius' "Skeleton" enemy: every root is "the root of the skeleton", a function word.
+  species.erase("skeleton");
+  species.erase("other");
   ASSERT_GT(species.size(), 20u);
   for (const auto& r : RealRigs()) {
     for (const auto& d : r.descriptions) {

@@ -134,12 +134,16 @@ TEST(RigProfileTest, PinnedPoseResolvesAndPinPoseInverts) {
     EXPECT_LT((back->translations[j] - pose->translations[j]).norm(), 1e-12);
   }
   EXPECT_EQ(pinned.translations.size(), 1u);  // only where it leaves the OFFSET
-  // A pinned pose must name every joint, and only joints of the rig.
+  // A joint the pinned pose lacks (a rig with more joints than the profile's) keeps its rest
+  // rotation, with a warning that names it; a joint the rig lacks is an error.
   ReferencePoseSpec missing = profile->reference_pose;
   missing.rotations_deg.erase("Head");
-  auto no_head = ResolvePinnedOrFramePose(missing, s, Motion());
-  ASSERT_FALSE(no_head.ok());
-  EXPECT_NE(no_head.status().message().find("Head"), std::string::npos);
+  std::vector<std::string> warnings;
+  auto no_head = ResolvePinnedOrFramePose(missing, s, Motion(), &warnings);
+  ASSERT_TRUE(no_head.ok()) << no_head.status().message();
+  EXPECT_TRUE(no_head->rotations[s.Find("Head")].isApprox(Eigen::Quaterniond::Identity()));
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("Head"), std::string::npos) << warnings[0];
   ReferencePoseSpec extra = profile->reference_pose;
   extra.rotations_deg["Tail"] = Eigen::Vector3d::Zero();
   EXPECT_FALSE(ResolvePinnedOrFramePose(extra, s, Motion()).ok());
@@ -200,7 +204,7 @@ TEST(RigProfileTest, LoadsAFolderAndRejectsDuplicateNames) {
 TEST(RigProfileTest, ShippedProfilesLoad) {
   auto profiles = LoadRigProfiles(std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs");
   ASSERT_TRUE(profiles.ok()) << profiles.status().message();
-  EXPECT_EQ(profiles->size(), 40u);  // every manifest skeleton, CMU with one per naming
+  EXPECT_EQ(profiles->size(), 42u);  // every manifest skeleton, CMU with one per naming
 }
 
 }  // namespace
