@@ -1,6 +1,7 @@
 #include "train/evaluation.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <random>
 
@@ -161,6 +162,100 @@ RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion,
   return v;
 }
 
+
+RigVariant MakeProportionVariant(const Skeleton& skeleton, const Motion& motion, double arms,
+                                 double legs, double rest) {
+  const int J = skeleton.num_joints();
+  const int path = PathJoint(skeleton, motion);
+  std::vector<int> side(J, 0);  // 0: not sided, 1: arm-like chain, 2: leg chain
+  for (const auto& [l, r] : FindSidePairs(skeleton)) side[l] = side[r] = 1;
+  auto leg_word = [](std::string n) {
+    for (char& c : n) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    for (const char* w : {"leg", "foot", "toe", "thigh", "knee", "shin", "calf", "ankle", "femur",
+                          "tibia", "hip"}) {
+      if (n.find(w) != std::string::npos) return true;
+    }
+    return false;
+  };
+  // A chain is a leg when any of its joints names one; chains start at a sided joint whose
+  // parent is not sided.
+  std::vector<int> chain(J, -1);
+  for (int j = 0; j < J; ++j) {
+    if (side[j] == 0) continue;
+    const int p = skeleton.parents[j];
+    chain[j] = p >= 0 && side[p] != 0 ? chain[p] : j;
+  }
+  std::vector<bool> leg(J, false);
+  for (int j = 0; j < J; ++j) {
+    if (chain[j] >= 0 && leg_word(skeleton.names[j])) leg[chain[j]] = true;
+  }
+  std::vector<double> f(J, 1.0);
+  for (int j = path + 1; j < J; ++j) {
+    const int p = skeleton.parents[j];
+    const bool in_chain = side[j] != 0 && p >= 0 && side[p] != 0;
+    f[j] = in_chain ? (leg[chain[j]] ? legs : arms) : rest;
+  }
+  RigVariant v;
+  v.skeleton = skeleton;
+  v.motion = motion;
+  for (int j = 0; j < J; ++j) v.source_joint.push_back(j);
+  for (int j = path + 1; j < J; ++j) v.skeleton.offsets[j] = skeleton.offsets[j] * f[j];
+  for (EndSite& e : v.skeleton.end_sites) {
+    const int p = e.parent;
+    e.offset *= side[p] != 0 ? (leg[chain[p]] ? legs : arms) : rest;
+  }
+  for (int t = 0; t < motion.num_frames; ++t) {
+    for (int j = path + 1; j < J; ++j) {
+      v.motion.translation(t, j) = motion.translation(t, j) - skeleton.offsets[j] + v.skeleton.offsets[j];
+    }
+  }
+  const double ratio = VerticalExtent(v.skeleton, v.motion) / VerticalExtent(skeleton, motion);
+  if (motion.num_frames > 0) {
+    const Eigen::Vector3d start = motion.translation(0, path);
+    for (int t = 0; t < motion.num_frames; ++t) {
+      const Eigen::Vector3d d = motion.translation(t, path) - start;
+      Eigen::Vector3d p = start + d * ratio;
+      p.y() = motion.translation(t, path).y() * ratio;
+      v.motion.translation(t, path) = p;
+    }
+  }
+  return v;
+}
+
+Motion MeanPoseMotion(const Skeleton& skeleton, const Motion& motion) {
+  const int J = skeleton.num_joints();
+  const int path = PathJoint(skeleton, motion);
+  Motion out = motion;
+  for (int j = path + 1; j < J; ++j) {
+    Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+    Eigen::Vector3d t_sum = Eigen::Vector3d::Zero();
+    for (int t = 0; t < motion.num_frames; ++t) {
+      Eigen::Vector4d q = motion.rotation(t, j).coeffs();
+      if (q.dot(motion.rotation(0, j).coeffs()) < 0) q = -q;
+      sum += q;
+      t_sum += motion.translation(t, j);
+    }
+    const Eigen::Quaterniond mean =
+        sum.norm() > 1e-12 ? Eigen::Quaterniond(sum.normalized()) : motion.rotation(0, j);
+    for (int t = 0; t < motion.num_frames; ++t) {
+      out.rotation(t, j) = mean;
+      out.translation(t, j) = t_sum / motion.num_frames;
+    }
+  }
+  return out;
+}
+
+double MeanWorldError(const Skeleton& skeleton, const Motion& a, const Motion& b, double height) {
+  const WorldMotion wa = ForwardKinematics(skeleton, a), wb = ForwardKinematics(skeleton, b);
+  const int frames = std::min(wa.num_frames, wb.num_frames);
+  double sum = 0;
+  long count = 0;
+  for (int t = 0; t < frames; ++t) {
+    for (int j = 0; j < wa.num_joints; ++j, ++count) sum += (wa.position(t, j) - wb.position(t, j)).norm();
+    for (int e = 0; e < wa.num_end_sites; ++e, ++count) sum += (wa.end_site(t, e) - wb.end_site(t, e)).norm();
+  }
+  return count > 0 ? sum / count / height : 0.0;
+}
 
 RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motion) {
   const int J = skeleton.num_joints();

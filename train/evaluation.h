@@ -48,6 +48,18 @@ struct RigVariant {
 };
 RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion, uint64_t seed);
 RigVariant MakeInsertRenameVariant(const Skeleton& skeleton, const Motion& motion);
+// The rig with other proportions: bones inside the side chains that name a leg (leg, foot,
+// thigh, ...) scaled by `legs`, those of the other side chains (arms, wings) by `arms`, every
+// other bone by `rest`; the path scales with the body, as MakeBoneLengthVariant's does.
+RigVariant MakeProportionVariant(const Skeleton& skeleton, const Motion& motion, double arms,
+                                 double legs, double rest);
+// The clip holding each joint's mean local rotation and translation (chordal mean over the
+// frames) below the path joint; the path joint and its ancestors move as in `motion`. The
+// plain baseline a reconstruction must beat.
+Motion MeanPoseMotion(const Skeleton& skeleton, const Motion& motion);
+// Mean over frames and joints (End Sites included) of the world distance between two motions
+// of one skeleton, divided by `height`: the error a user sees, heading and path kept.
+double MeanWorldError(const Skeleton& skeleton, const Motion& a, const Motion& b, double height);
 // The source rig's reference pose carried onto its variant (inserted joints at identity) as
 // a pinned reference: the variant then differs from the source in bones and names only, not
 // in the pose its rotations are measured from. (A variant without a matching profile
