@@ -44,6 +44,7 @@ if(ANYRIG_FUZZ)
   return()
 endif()
 add_subdirectory(skeleton)
+add_subdirectory(render)  # stick figures, PNG, video and the HTML viewer: skeleton + zlib only
 if(ANYRIG_WITH_TORCH)
   find_package(Torch REQUIRED)
   find_package(HDF5 REQUIRED COMPONENTS C CXX)

@@ -1,8 +1,4 @@
 include(GNUInstallDirs)
-# app/render: stick-figure renderer and HTML viewer, a library of the program's own.
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/render/CMakeLists.txt")
-  add_subdirectory(render)
-endif()
 
 # Option parsing and dispatch shared by every subcommand (a library so tests/app can test it).
 add_library(anyrig_cli STATIC cli_args.cc command.cc)

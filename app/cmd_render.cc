@@ -8,7 +8,7 @@
 
 #include "app/command.h"
 #include "app/cli_args.h"
-#include "app/render/renderer.h"
+#include "render/renderer.h"
 
 namespace anyrig::app {
 namespace {

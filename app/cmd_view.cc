@@ -8,8 +8,8 @@
 
 #include "app/command.h"
 #include "app/cli_args.h"
-#include "app/render/renderer.h"
-#include "app/render/viewer.h"
+#include "render/renderer.h"
+#include "render/viewer.h"
 
 namespace anyrig::app {
 namespace {

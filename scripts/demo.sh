@@ -31,7 +31,7 @@ for f in examples/rigs/*.bvh; do
 done
 # Sentence encoder (USE Lite, LibTorch): cosine similarity of two captions.
 echo "text similar: $("$A" text similar "a person walks forward" "someone strides ahead")"
-# Stick-figure contact sheet of every example rig, and a page that plays them (app/render).
+# Stick-figure contact sheet of every example rig, and a page that plays them (render/).
 "$A" render examples/rigs/*.bvh -o out/example_rigs.png --title "anyrig example rigs"
 "$A" render examples/rigs/fox_walk.bvh out/fox_walk_via_features.bvh -o out/fox_round_trip.mp4 \
   --label input --label "via features" --title "a fox walks: input | via features"

@@ -20,7 +20,7 @@ cd "$dest"
 [ -f package.json ] || echo '{"name": "anyrig-viewer-deps", "private": true}' > package.json
 npm install --no-audit --no-fund --loglevel=error --save-exact \
   "three@$THREE_VERSION" "esbuild@$ESBUILD_VERSION" > /dev/null
-# Only what app/render/viewer.cc's player uses, so the bundle stays small (tree-shaken).
+# Only what render/viewer.cc's player uses, so the bundle stays small (tree-shaken).
 cat > anyrig-three-entry.js <<'JS'
 import {
   AmbientLight, BufferAttribute, BufferGeometry, Color, DirectionalLight, DynamicDrawUsage,

@@ -1,4 +1,4 @@
-#include "app/render/png.h"
+#include "render/png.h"
 
 #include <gtest/gtest.h>
 

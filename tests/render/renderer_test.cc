@@ -1,11 +1,11 @@
-#include "app/render/renderer.h"
+#include "render/renderer.h"
 
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
 #include <filesystem>
 
-#include "app/render/png.h"
+#include "render/png.h"
 
 namespace anyrig::render {
 namespace {

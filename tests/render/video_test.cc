@@ -1,4 +1,4 @@
-#include "app/render/video.h"
+#include "render/video.h"
 
 #include <gtest/gtest.h>
 #include <stdlib.h>

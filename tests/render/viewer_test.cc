@@ -1,4 +1,4 @@
-#include "app/render/viewer.h"
+#include "render/viewer.h"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "app/render/png.h"
+#include "render/png.h"
 
 namespace anyrig::render {
 namespace {

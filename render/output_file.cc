@@ -1,4 +1,4 @@
-#include "app/render/output_file.h"
+#include "render/output_file.h"
 
 #include <unistd.h>
 

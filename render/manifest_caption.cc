@@ -1,4 +1,4 @@
-#include "app/render/manifest_caption.h"
+#include "render/manifest_caption.h"
 
 #include <filesystem>
 #include <fstream>

@@ -1,4 +1,4 @@
-#include "app/render/image.h"
+#include "render/image.h"
 
 #include <algorithm>
 #include <cmath>

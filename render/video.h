@@ -6,7 +6,7 @@
 #include <memory>
 #include <string>
 
-#include "app/render/image.h"
+#include "render/image.h"
 #include "skeleton/status.h"
 
 namespace anyrig::render {

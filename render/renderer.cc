@@ -1,4 +1,4 @@
-#include "app/render/renderer.h"
+#include "render/renderer.h"
 
 #include <algorithm>
 #include <cctype>
@@ -9,10 +9,10 @@
 #include <filesystem>
 #include <memory>
 
-#include "app/render/font.h"
-#include "app/render/manifest_caption.h"
-#include "app/render/png.h"
-#include "app/render/video.h"
+#include "render/font.h"
+#include "render/manifest_caption.h"
+#include "render/png.h"
+#include "render/video.h"
 #include "skeleton/bvh.h"
 
 namespace anyrig::render {

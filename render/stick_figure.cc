@@ -1,4 +1,4 @@
-#include "app/render/stick_figure.h"
+#include "render/stick_figure.h"
 
 #include <algorithm>
 #include <cctype>

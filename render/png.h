@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "app/render/image.h"
+#include "render/image.h"
 #include "skeleton/status.h"
 
 namespace anyrig::render {

@@ -1,4 +1,4 @@
-#include "app/render/png.h"
+#include "render/png.h"
 
 #include <zlib.h>
 
@@ -9,7 +9,7 @@
 #include <sstream>
 #include <vector>
 
-#include "app/render/output_file.h"
+#include "render/output_file.h"
 
 namespace anyrig::render {
 namespace {

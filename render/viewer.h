@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "app/render/renderer.h"
+#include "render/renderer.h"
 #include "skeleton/status.h"
 
 namespace anyrig::render {

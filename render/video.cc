@@ -1,4 +1,4 @@
-#include "app/render/video.h"
+#include "render/video.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -15,7 +15,7 @@
 #include <sstream>
 #include <vector>
 
-#include "app/render/output_file.h"
+#include "render/output_file.h"
 
 namespace anyrig::render {
 namespace {

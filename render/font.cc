@@ -1,4 +1,4 @@
-#include "app/render/font.h"
+#include "render/font.h"
 
 #include <algorithm>
 

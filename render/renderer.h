@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "app/render/image.h"
-#include "app/render/stick_figure.h"
+#include "render/image.h"
+#include "render/stick_figure.h"
 #include "skeleton/skeleton.h"
 #include "skeleton/status.h"
 

@@ -1,4 +1,4 @@
-#include "app/render/viewer.h"
+#include "render/viewer.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,8 +7,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "app/render/output_file.h"
-#include "app/render/stick_figure.h"
+#include "render/output_file.h"
+#include "render/stick_figure.h"
 
 #ifndef ANYRIG_SOURCE_DIR
 #define ANYRIG_SOURCE_DIR "."
