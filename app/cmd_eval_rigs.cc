@@ -179,9 +179,9 @@ int RunEvalRigs(const std::vector<std::string>& args) {
   if (!gen.ok()) std::cerr << "anyrig eval rigs: no generated walks: " << gen.status().message() << "\n";
 
   std::ostringstream table;
-  table << "| file | kind | joints | frames | fps | reference | recon %h | mean pose %h | ratio | "
-           "retarget | copy rotations | walk arm hang (clip) | walk ground gap (clip) |\n"
-        << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  table << "| file | kind | joints | frames | fps | reference, up | recon %h | mean pose %h | ratio | "
+           "recon world %h | retarget | copy rotations | walk arm hang (clip) | walk ground gap (clip) |\n"
+        << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   struct Sum {
     double ratio = 0, retarget = 0, hang = 0, gap = 0;
     int n = 0, hangs = 0, gaps = 0;
@@ -191,7 +191,7 @@ int RunEvalRigs(const std::vector<std::string>& args) {
     std::cerr << "eval rigs: " << name << "\n";
     auto clip = (*codec)->PrepareClip(e.file);
     if (!clip.ok()) {
-      table << "| " << name << " | " << e.kind << " | error: " << clip.status().message() << " |||||||||||\n";
+      table << "| " << name << " | " << e.kind << " | error: " << clip.status().message() << " ||||||||||||\n";
       continue;
     }
     const train::PreparedRig& rig = clip->target;
@@ -199,11 +199,14 @@ int RunEvalRigs(const std::vector<std::string>& args) {
     const Motion& truth = clip->source_motion;
     const double h = rig.canonical.height;
     auto recon = (*codec)->Reconstruct(*clip);
-    const double recon_error = recon.ok() ? 100 * train::MeanWorldError(s, truth, *recon, h) : NAN;
+    // Pose error (root-relative, heading kept) against the mean pose; the world error with the
+    // integrated path beside it.
+    const double recon_error = recon.ok() ? 100 * train::MeanWorldError(s, truth, *recon, h, true) : NAN;
+    const double recon_world = recon.ok() ? 100 * train::MeanWorldError(s, truth, *recon, h) : NAN;
     const std::string stem = std::filesystem::path(e.file).stem().string();
     const std::string bvh_dir = p->Get("--bvh-dir", "");
     if (!bvh_dir.empty() && recon.ok()) WriteBvhFile(bvh_dir + "/" + stem + ".reconstructed.bvh", s, *recon);
-    const double mean_error = 100 * train::MeanWorldError(s, truth, train::MeanPoseMotion(s, truth), h);
+    const double mean_error = 100 * train::MeanWorldError(s, truth, train::MeanPoseMotion(s, truth), h, true);
     const train::RigVariant variant = train::MakeProportionVariant(s, truth, 1.25, 0.85, 1.1);
     double retarget = NAN;
     auto target = (*codec)->PrepareRig(variant.skeleton, variant.motion, name + " variant");
@@ -236,8 +239,10 @@ int RunEvalRigs(const std::vector<std::string>& args) {
     if (std::isfinite(hang)) sums[k].hang += hang, ++sums[k].hangs;
     if (std::isfinite(gap)) sums[k].gap += gap, ++sums[k].gaps;
     table << "| " << name << " | " << e.kind << " | " << s.num_joints() << " | " << truth.num_frames
-          << " | " << F(truth.fps, 0) << " | " << rig.canonical.up_source << " up | " << F(recon_error, 1)
-          << " | " << F(mean_error, 1) << " | " << F(recon_error / mean_error) << " | " << F(retarget)
+          << " | " << F(truth.fps, 0) << " | " << rig.canonical.reference_source.substr(0, rig.canonical.reference_source.find(','))
+          << ", " << rig.canonical.up_source << " | " << F(recon_error, 1)
+          << " | " << F(mean_error, 1) << " | " << F(recon_error / mean_error) << " | " << F(recon_world, 1)
+          << " | " << F(retarget)
           << " | " << F(copied) << " | " << F(hang) << " (" << F(clip_hang) << ") | " << F(gap) << " ("
           << F(clip_gap) << ") |\n";
   }

@@ -1,183 +1,92 @@
 #include "skeleton/manifest.h"
 
-#include <fstream>
+#include <cmath>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
+#include "skeleton/escape.h"
 #include "skeleton/file_io.h"
 
 namespace anyrig {
 namespace {
 
-// A JSON reader just big enough for manifest lines: objects of strings, string arrays and
-// scalars (numbers, true/false/null are skipped over).
-class LineParser {
- public:
-  LineParser(const std::string& text, std::string where) : s_(text), where_(std::move(where)) {}
+using nlohmann::json;
 
-  Status Parse(ManifestEntry* entry) {
-    Skip();
-    if (!Eat('{')) return Fail("expected '{' at the start of the line");
-    Skip();
-    if (Eat('}')) return Finish();
-    while (true) {
-      std::string key;
-      if (Status st = String(&key); !st.ok()) return st;
-      Skip();
-      if (!Eat(':')) return Fail("expected ':' after key \"" + key + "\"");
-      Skip();
-      std::string* target = Field(entry, key);
-      if (key == "captions") {
-        if (Status st = StringArray(&entry->captions); !st.ok()) return st;
-      } else if (target != nullptr) {
-        if (Status st = String(target); !st.ok()) return st.WithPrefix("key \"" + key + "\"");
-      } else if (Status st = SkipValue(); !st.ok()) {
-        return st;
-      }
-      Skip();
-      if (Eat('}')) return Finish();
-      if (!Eat(',')) return Fail("expected ',' or '}' after the value of \"" + key + "\"");
-      Skip();
+Status StringList(const json& value, const std::string& where, const std::string& key,
+                  std::vector<std::string>* out) {
+  if (!value.is_array()) return Status::Error(where + ": key \"" + key + "\": expected a list of strings");
+  for (const json& item : value) {
+    if (!item.is_string()) {
+      return Status::Error(where + ": key \"" + key + "\": expected a list of strings, found " +
+                           std::string(item.type_name()));
     }
+    out->push_back(item.get<std::string>());
   }
+  return Status::Ok();
+}
 
- private:
-  static std::string* Field(ManifestEntry* e, const std::string& key) {
-    if (key == "file") return &e->file;
-    if (key == "source") return &e->source;
-    if (key == "species") return &e->species;
-    if (key == "family") return &e->family;
-    if (key == "skeleton") return &e->skeleton;
-    if (key == "split") return &e->split;
-    return nullptr;
-  }
-  Status Finish() {
-    Skip();
-    return i_ == s_.size() ? Status::Ok() : Fail("unexpected text after the closing '}'");
-  }
-  Status Fail(const std::string& what) const {
-    return Status::Error(where_ + ": column " + std::to_string(i_ + 1) + ": " + what);
-  }
-  void Skip() {
-    while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\t' || s_[i_] == '\r')) ++i_;
-  }
-  bool Eat(char c) {
-    if (i_ < s_.size() && s_[i_] == c) {
-      ++i_;
-      return true;
+Status Segments(const json& value, const std::string& where, std::vector<CaptionSegment>* out) {
+  if (!value.is_array()) return Status::Error(where + ": key \"segments\": expected a list of objects");
+  for (size_t i = 0; i < value.size(); ++i) {
+    const json& s = value[i];
+    const std::string key = "segments[" + std::to_string(i) + "]";
+    if (!s.is_object() || !s.contains("start_s") || !s.contains("end_s") ||
+        !s["start_s"].is_number() || !s["end_s"].is_number()) {
+      return Status::Error(where + ": key \"" + key + "\": expected {\"start_s\": S, \"end_s\": S, \"captions\": [...]}");
     }
-    return false;
-  }
-  static void AppendUtf8(unsigned cp, std::string* out) {
-    if (cp < 0x80) {
-      *out += static_cast<char>(cp);
-    } else if (cp < 0x800) {
-      *out += static_cast<char>(0xC0 | (cp >> 6));
-      *out += static_cast<char>(0x80 | (cp & 0x3F));
-    } else if (cp < 0x10000) {
-      *out += static_cast<char>(0xE0 | (cp >> 12));
-      *out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
-      *out += static_cast<char>(0x80 | (cp & 0x3F));
-    } else {
-      *out += static_cast<char>(0xF0 | (cp >> 18));
-      *out += static_cast<char>(0x80 | ((cp >> 12) & 0x3F));
-      *out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
-      *out += static_cast<char>(0x80 | (cp & 0x3F));
+    CaptionSegment segment;
+    segment.start_s = s["start_s"].get<double>();
+    segment.end_s = s["end_s"].get<double>();
+    if (!(segment.start_s >= 0 && segment.end_s > segment.start_s && std::isfinite(segment.end_s))) {
+      return Status::Error(where + ": key \"" + key + "\": needs 0 <= start_s < end_s");
     }
-  }
-  bool Hex4(unsigned* out) {
-    if (i_ + 4 > s_.size()) return false;
-    *out = 0;
-    for (int k = 0; k < 4; ++k) {
-      const char c = s_[i_++];
-      *out <<= 4;
-      if (c >= '0' && c <= '9') *out |= c - '0';
-      else if (c >= 'a' && c <= 'f') *out |= c - 'a' + 10;
-      else if (c >= 'A' && c <= 'F') *out |= c - 'A' + 10;
-      else return false;
+    if (s.contains("captions")) {
+      if (Status st = StringList(s["captions"], where, key + ".captions", &segment.captions); !st.ok()) return st;
     }
-    return true;
+    out->push_back(std::move(segment));
   }
-  Status String(std::string* out) {
-    if (!Eat('"')) return Fail("expected a string");
-    out->clear();
-    while (i_ < s_.size()) {
-      const char c = s_[i_++];
-      if (c == '"') return Status::Ok();
-      if (c != '\\') {
-        *out += c;
-        continue;
-      }
-      if (i_ >= s_.size()) break;
-      const char e = s_[i_++];
-      switch (e) {
-        case '"': case '\\': case '/': *out += e; break;
-        case 'b': *out += '\b'; break;
-        case 'f': *out += '\f'; break;
-        case 'n': *out += '\n'; break;
-        case 'r': *out += '\r'; break;
-        case 't': *out += '\t'; break;
-        case 'u': {
-          unsigned cp;
-          if (!Hex4(&cp)) return Fail("bad \\u escape");
-          if (cp >= 0xD800 && cp < 0xDC00) {  // surrogate pair
-            unsigned lo;
-            if (!Eat('\\') || !Eat('u') || !Hex4(&lo) || lo < 0xDC00 || lo > 0xDFFF) {
-              return Fail("unpaired surrogate in \\u escape");
-            }
-            cp = 0x10000 + ((cp - 0xD800) << 10) + (lo - 0xDC00);
-          }
-          AppendUtf8(cp, out);
-          break;
-        }
-        default: return Fail(std::string("unknown escape \\") + e);
-      }
-    }
-    return Fail("unterminated string");
-  }
-  Status StringArray(std::vector<std::string>* out) {
-    out->clear();
-    if (!Eat('[')) return Fail("expected a list of strings for \"captions\"");
-    Skip();
-    if (Eat(']')) return Status::Ok();
-    while (true) {
-      std::string item;
-      if (Status st = String(&item); !st.ok()) return st;
-      out->push_back(std::move(item));
-      Skip();
-      if (Eat(']')) return Status::Ok();
-      if (!Eat(',')) return Fail("expected ',' or ']' in \"captions\"");
-      Skip();
-    }
-  }
-  // Scalars and (flat or nested) containers of keys anyrig does not use.
-  Status SkipValue() {
-    if (i_ < s_.size() && s_[i_] == '"') {
-      std::string ignored;
-      return String(&ignored);
-    }
-    if (Eat('[') || Eat('{')) {
-      int depth = 1;
-      while (i_ < s_.size() && depth > 0) {
-        if (s_[i_] == '"') {
-          std::string ignored;
-          if (Status st = String(&ignored); !st.ok()) return st;
-          continue;
-        }
-        if (s_[i_] == '[' || s_[i_] == '{') ++depth;
-        if (s_[i_] == ']' || s_[i_] == '}') --depth;
-        ++i_;
-      }
-      return depth == 0 ? Status::Ok() : Fail("unterminated list or object");
-    }
-    const size_t start = i_;
-    while (i_ < s_.size() && s_[i_] != ',' && s_[i_] != '}' && s_[i_] != ' ') ++i_;
-    return i_ > start ? Status::Ok() : Fail("expected a value");
-  }
+  return Status::Ok();
+}
 
-  const std::string& s_;
-  std::string where_;
-  size_t i_ = 0;
-};
+// One manifest line: an object whose string fields anyrig uses; other keys are left out.
+Status ParseLine(const std::string& line, const std::string& where, ManifestEntry* entry) {
+  json j;
+  try {
+    j = json::parse(line);
+  } catch (const json::parse_error& e) {
+    // nlohmann's message: "[json.exception...] parse error at line 1, column N: WHAT; last
+    // read: '...'"; WHAT only, cut short (a line can be 100 MB of garbage).
+    std::string what = e.what();
+    const size_t column = what.find("column ");
+    const size_t colon = column == std::string::npos ? column : what.find(": ", column);
+    if (colon != std::string::npos) what = what.substr(colon + 2);
+    return Status::Error(where + ": column " + std::to_string(e.byte) + ": " +
+                         EscapeForMessage(what, 160));
+  }
+  if (!j.is_object()) return Status::Error(where + ": expected '{' (one JSON object a line)");
+  for (const auto& [key, value] : j.items()) {
+    std::string* target = key == "file"       ? &entry->file
+                          : key == "source"   ? &entry->source
+                          : key == "species"  ? &entry->species
+                          : key == "family"   ? &entry->family
+                          : key == "skeleton" ? &entry->skeleton
+                          : key == "split"    ? &entry->split
+                                              : nullptr;
+    if (key == "captions") {
+      if (Status st = StringList(value, where, key, &entry->captions); !st.ok()) return st;
+    } else if (key == "segments") {
+      if (Status st = Segments(value, where, &entry->segments); !st.ok()) return st;
+    } else if (target != nullptr) {
+      if (!value.is_string()) {
+        return Status::Error(where + ": key \"" + key + "\": expected a string, found " +
+                             std::string(value.type_name()));
+      }
+      *target = value.get<std::string>();
+    }
+  }
+  return Status::Ok();
+}
 
 }  // namespace
 
@@ -192,7 +101,7 @@ Result<std::vector<ManifestEntry>> ParseManifest(const std::string& text,
     ManifestEntry entry;
     entry.line = number;
     const std::string where = name + ":" + std::to_string(number);
-    if (Status st = LineParser(line, where).Parse(&entry); !st.ok()) return st;
+    if (Status st = ParseLine(line, where, &entry); !st.ok()) return st;
     if (entry.file.empty()) return Status::Error(where + ": missing \"file\"");
     entries.push_back(std::move(entry));
   }

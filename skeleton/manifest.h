@@ -1,6 +1,7 @@
 // The clip manifest of a motion corpus (manifest.jsonl: one JSON object a line with "file",
-// "source", "species", "family", "skeleton", "captions" and "split"), as the shared data set
-// and any user corpus in its format provide it.
+// "source", "species", "family", "skeleton", "captions", "split" and optional "segments"), as
+// the shared data set and any user corpus in its format provide it. Lines are read with
+// nlohmann-json; errors name the file, the line and the key.
 #pragma once
 
 #include <string>
@@ -10,10 +11,17 @@
 
 namespace anyrig {
 
+// A caption that covers only part of a clip (the manifest's optional "segments").
+struct CaptionSegment {
+  double start_s = 0, end_s = 0;  // seconds of the clip
+  std::vector<std::string> captions;
+};
+
 struct ManifestEntry {
   std::string file;  // relative to the manifest's folder
   std::string source, species, family, skeleton, split;
   std::vector<std::string> captions;
+  std::vector<CaptionSegment> segments;
   int line = 0;  // 1-based line in the manifest
 };
 

@@ -38,14 +38,30 @@ TEST(ManifestTest, ErrorsNameTheLineAndTheProblem) {
                         Case{"[1, 2]", "expected '{'"},
                         Case{"{\"file\": 3}", "key \"file\""},
                         Case{"{\"file\": \"a\", \"captions\": \"one\"}", "list of strings"},
-                        Case{"{\"file\": \"a\"} trailing", "after the closing"},
-                        Case{"{\"file\": \"a\\q\"}", "unknown escape"}}) {
+                        Case{"{\"file\": \"a\"} trailing", "expected end of input"},
+                        Case{"{\"file\": \"a\\q\"}", "after backslash"},
+                        Case{"{\"file\": \"a\", \"segments\": [{\"start_s\": 2, \"end_s\": 1}]}",
+                             "segments[0]"}}) {
     auto r = ParseManifest(c.text, "m.jsonl");
     ASSERT_FALSE(r.ok()) << c.text;
     EXPECT_NE(r.status().message().find(c.expected), std::string::npos) << r.status().message();
     EXPECT_NE(r.status().message().find("m.jsonl:"), std::string::npos) << r.status().message();
   }
   EXPECT_FALSE(ReadManifest("/nonexistent/manifest.jsonl").ok());
+}
+
+TEST(ManifestTest, SegmentsCaptionPartsOfAClip) {
+  auto entries = ParseManifest(
+      "{\"file\": \"a.bvh\", \"segments\": [{\"start_s\": 1.2, \"end_s\": 10.65, "
+      "\"captions\": [\"a man crawls\"]}, {\"start_s\": 0, \"end_s\": 1}]}\n",
+      "m.jsonl");
+  ASSERT_TRUE(entries.ok()) << entries.status().message();
+  const auto& segments = (*entries)[0].segments;
+  ASSERT_EQ(segments.size(), 2u);
+  EXPECT_DOUBLE_EQ(segments[0].start_s, 1.2);
+  EXPECT_DOUBLE_EQ(segments[0].end_s, 10.65);
+  EXPECT_EQ(segments[0].captions, std::vector<std::string>{"a man crawls"});
+  EXPECT_TRUE(segments[1].captions.empty());
 }
 
 TEST(ManifestTest, AHundredMegabyteLineIsReadOrRefusedWithAShortMessage) {
@@ -84,6 +100,9 @@ TEST(ManifestTest, ReadsTheSharedManifest) {
     EXPECT_GE(e.captions.size(), 2u) << e.file;
   }
   EXPECT_EQ(splits, (std::set<std::string>{"train", "test", "zeroshot", "cross"}));
+  size_t with_segments = 0;
+  for (const ManifestEntry& e : *entries) with_segments += e.segments.empty() ? 0 : 1;
+  EXPECT_EQ(with_segments, 72u);
   EXPECT_EQ(skeletons.size(), 69u);
 }
 
