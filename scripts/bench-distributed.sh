@@ -8,8 +8,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS="${1:-60}"
-A=build/app/anyrig
-[ -x "$A" ] || bash scripts/build.sh
+source scripts/lib.sh
+A="$(anyrig_program)"
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
 mkdir -p "$TMP/data"

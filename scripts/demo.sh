@@ -6,7 +6,8 @@
 # joint descriptions and a sentence embedding. Outputs: out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-A=build/app/anyrig
+source scripts/lib.sh
+A="$(anyrig_program)"
 mkdir -p out
 # Text to motion with models/generator.h5 and its tokenizer models/tokenizer.h5.
 if [ -f models/generator.h5 ] && [ -f models/tokenizer.h5 ]; then

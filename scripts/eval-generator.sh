@@ -10,8 +10,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 GEN="${1:-models/generator.h5}"
 TOK="${2:-models/tokenizer.h5}"
-A="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
-[ -x "$A" ] || bash scripts/build.sh
+source scripts/lib.sh
+A="$(anyrig_program)"
 DATA=../shared/data
 OUT=results/generator
 mkdir -p "$OUT"

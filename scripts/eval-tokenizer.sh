@@ -8,7 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 MODEL="${1:-models/tokenizer.h5}"
 MAX="${2:-1000}"
-A="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
+source scripts/lib.sh
+A="$(anyrig_program)"
 T=(--threads "${THREADS:-2}")
 [ -x "$A" ] || bash scripts/build.sh
 OUT=results/tokenizer.md

@@ -9,8 +9,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 TOK="${1:-models/tokenizer.h5}"
 GEN="${2:-models/generator.h5}"
-A="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
-[ -x "$A" ] || bash scripts/build.sh
+source scripts/lib.sh
+A="$(anyrig_program)"
 LIST=bench/unseen_rigs/rigs.tsv
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
@@ -46,11 +46,12 @@ done
   echo "The files (bench/unseen_rigs/SOURCES.md: source, licence, checksum) come from public"
   echo "repositories and Debian's assimp-testmodels; none is in the training data."
   echo
-  echo "- **recon %h**: mean world distance of every joint and End Site between the file and its"
-  echo "  reconstruction (tokenize + detokenize onto the same rig), heading and path kept, in % of"
-  echo "  the rig height. **mean pose %h**: the same for the clip holding each joint's mean local"
-  echo "  rotation, its root moving as in the file (a strong baseline: it gets the path for free)."
-  echo "  **ratio** = recon / mean pose (targets: humans <= 0.5, creatures <= 0.8)."
+  echo "- **recon %h**: mean distance of every joint and End Site between the file and its"
+  echo "  reconstruction (tokenize + detokenize onto the same rig), each taken from its frame's root"
+  echo "  in world axes (the pose with its heading kept), in % of the rig height. **mean pose %h**:"
+  echo "  the same for the clip holding each joint's mean local rotation, its root turning as in the"
+  echo "  file. **ratio** = recon / mean pose (targets: humans <= 0.5, creatures <= 0.8). **recon"
+  echo "  world %h**: the reconstruction's error with the integrated path too."
   echo "- **retarget**: SAME's error (mean squared position error / height^2 x 1000) of retargeting"
   echo "  onto the same rig with arms x1.25, legs x0.85 and the rest x1.1; copying the rotations is"
   echo "  the ground truth there (0). Target <= 2.0."

@@ -10,8 +10,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS="${1:-300}"
 THREADS="${2:-2}"
-A="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
-[ -x "$A" ] || bash scripts/build.sh
+source scripts/lib.sh
+A="$(anyrig_program)"
 DATA="$(cd ../shared/data && pwd)"
 BASE=models/tokenizer.h5
 WORK="${FINETUNE_WORK:-/tmp/anyrig-finetune-cmu}"

@@ -13,14 +13,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS="${1:?usage: retarget-ablation.sh STEPS [OUT]}"
 OUT="${2:-runs/retarget-ablation}"
-A=build/app/anyrig
-[ -x "$A" ] || bash scripts/build.sh
-if ! command -v python3 > /dev/null; then  # reads the reports into the table (as bench-tokenizer.sh)
-  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-  echo "retarget-ablation: installing python3 (Debian) to read the reports" >&2
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq python3
-fi
+source scripts/lib.sh
+A="$(anyrig_program)"
+install_debian_package python3 "to read the reports" python3
 mkdir -p "$OUT"
 sed 's/^  retarget_share: .*/  retarget_share: 0.0/' configs/tokenizer/small_variants.yaml > "$OUT/plain.yaml"
 cp configs/tokenizer/small_variants.yaml "$OUT/variants.yaml"

@@ -11,14 +11,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS="${1:?usage: text-ablation.sh STEPS [OUT]}"
 OUT="${2:-runs/text-ablation}"
-A=build/app/anyrig
-[ -x "$A" ] || bash scripts/build.sh
-if ! command -v python3 > /dev/null; then  # reads the reports into the table
-  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-  echo "text-ablation: installing python3 (Debian) to read the reports" >&2
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq python3
-fi
+source scripts/lib.sh
+A="$(anyrig_program)"
+install_debian_package python3 "to read the reports" python3
 mkdir -p "$OUT"
 cp configs/tokenizer/small.yaml "$OUT/text.yaml"
 sed 's/^model:$/model:\n  text: false/' configs/tokenizer/small.yaml > "$OUT/no_text.yaml"

@@ -6,8 +6,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MODEL="${1:-models/tokenizer.h5}"
-A="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
-[ -x "$A" ] || bash scripts/build.sh
+source scripts/lib.sh
+A="$(anyrig_program)"
 OUT=results/tokenizer
 mkdir -p "$OUT"
 TMP="$(mktemp -d)"

@@ -8,7 +8,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -ge 2 ] || { echo "usage: $0 CHECKPOINT CHECKPOINT... (oldest first)" >&2; exit 2; }
-A="${ANYRIG_BUILD_DIR:-build}/app/anyrig"
+source scripts/lib.sh
+A="$(anyrig_program)"
 T=(--threads "${THREADS:-2}")
 [ -x "$A" ] || bash scripts/build.sh
 TMP="$(mktemp -d)"
