@@ -129,26 +129,26 @@ int PathJoint(const Skeleton& skeleton, const Motion& motion) {
   return root.ok() ? *root : 0;
 }
 
-RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion, uint64_t seed) {
+namespace {
+
+// The rig with joint j's OFFSET scaled by bone[j] (joints below the path joint) and End Site e
+// by site[e], the motion replayed with the same rotations; the path scales with the body about
+// where it starts, as a taller performer's would.
+RigVariant ScaledVariant(const Skeleton& skeleton, const Motion& motion, const std::vector<double>& bone,
+                         const std::vector<double>& site) {
   const int J = skeleton.num_joints();
   const int path = PathJoint(skeleton, motion);
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> factor(std::log(0.8), std::log(1.25));
-  std::vector<double> f(J, 1.0);
-  for (int j = path + 1; j < J; ++j) f[j] = std::exp(factor(rng));
-  for (const auto& [l, r] : FindSidePairs(skeleton)) f[r] = f[l];
   RigVariant v;
   v.skeleton = skeleton;
   v.motion = motion;
   for (int j = 0; j < J; ++j) v.source_joint.push_back(j);
-  for (int j = path + 1; j < J; ++j) v.skeleton.offsets[j] = skeleton.offsets[j] * f[j];
-  for (EndSite& e : v.skeleton.end_sites) e.offset *= f[e.parent];
+  for (int j = path + 1; j < J; ++j) v.skeleton.offsets[j] = skeleton.offsets[j] * bone[j];
+  for (size_t e = 0; e < v.skeleton.end_sites.size(); ++e) v.skeleton.end_sites[e].offset *= site[e];
   for (int t = 0; t < motion.num_frames; ++t) {
     for (int j = path + 1; j < J; ++j) {
       v.motion.translation(t, j) = motion.translation(t, j) - skeleton.offsets[j] + v.skeleton.offsets[j];
     }
   }
-  // the path scales with the body about where it starts, as a taller performer's would
   const double ratio = VerticalExtent(v.skeleton, v.motion) / VerticalExtent(skeleton, motion);
   if (motion.num_frames > 0) {
     const Eigen::Vector3d start = motion.translation(0, path);
@@ -160,6 +160,21 @@ RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion,
     }
   }
   return v;
+}
+
+}  // namespace
+
+RigVariant MakeBoneLengthVariant(const Skeleton& skeleton, const Motion& motion, uint64_t seed) {
+  const int J = skeleton.num_joints();
+  const int path = PathJoint(skeleton, motion);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> factor(std::log(0.8), std::log(1.25));
+  std::vector<double> f(J, 1.0);
+  for (int j = path + 1; j < J; ++j) f[j] = std::exp(factor(rng));
+  for (const auto& [l, r] : FindSidePairs(skeleton)) f[r] = f[l];
+  std::vector<double> sites;
+  for (const EndSite& e : skeleton.end_sites) sites.push_back(f[e.parent]);
+  return ScaledVariant(skeleton, motion, f, sites);
 }
 
 
@@ -189,37 +204,16 @@ RigVariant MakeProportionVariant(const Skeleton& skeleton, const Motion& motion,
   for (int j = 0; j < J; ++j) {
     if (chain[j] >= 0 && leg_word(skeleton.names[j])) leg[chain[j]] = true;
   }
-  std::vector<double> f(J, 1.0);
+  std::vector<double> f(J, 1.0), sites;
   for (int j = path + 1; j < J; ++j) {
     const int p = skeleton.parents[j];
     const bool in_chain = side[j] != 0 && p >= 0 && side[p] != 0;
     f[j] = in_chain ? (leg[chain[j]] ? legs : arms) : rest;
   }
-  RigVariant v;
-  v.skeleton = skeleton;
-  v.motion = motion;
-  for (int j = 0; j < J; ++j) v.source_joint.push_back(j);
-  for (int j = path + 1; j < J; ++j) v.skeleton.offsets[j] = skeleton.offsets[j] * f[j];
-  for (EndSite& e : v.skeleton.end_sites) {
-    const int p = e.parent;
-    e.offset *= side[p] != 0 ? (leg[chain[p]] ? legs : arms) : rest;
+  for (const EndSite& e : skeleton.end_sites) {
+    sites.push_back(side[e.parent] != 0 ? (leg[chain[e.parent]] ? legs : arms) : rest);
   }
-  for (int t = 0; t < motion.num_frames; ++t) {
-    for (int j = path + 1; j < J; ++j) {
-      v.motion.translation(t, j) = motion.translation(t, j) - skeleton.offsets[j] + v.skeleton.offsets[j];
-    }
-  }
-  const double ratio = VerticalExtent(v.skeleton, v.motion) / VerticalExtent(skeleton, motion);
-  if (motion.num_frames > 0) {
-    const Eigen::Vector3d start = motion.translation(0, path);
-    for (int t = 0; t < motion.num_frames; ++t) {
-      const Eigen::Vector3d d = motion.translation(t, path) - start;
-      Eigen::Vector3d p = start + d * ratio;
-      p.y() = motion.translation(t, path).y() * ratio;
-      v.motion.translation(t, path) = p;
-    }
-  }
-  return v;
+  return ScaledVariant(skeleton, motion, f, sites);
 }
 
 Motion MeanPoseMotion(const Skeleton& skeleton, const Motion& motion) {
@@ -245,14 +239,18 @@ Motion MeanPoseMotion(const Skeleton& skeleton, const Motion& motion) {
   return out;
 }
 
-double MeanWorldError(const Skeleton& skeleton, const Motion& a, const Motion& b, double height) {
+double MeanWorldError(const Skeleton& skeleton, const Motion& a, const Motion& b, double height,
+                      bool relative_to_root) {
   const WorldMotion wa = ForwardKinematics(skeleton, a), wb = ForwardKinematics(skeleton, b);
   const int frames = std::min(wa.num_frames, wb.num_frames);
+  const int root = PathJoint(skeleton, a);
   double sum = 0;
   long count = 0;
   for (int t = 0; t < frames; ++t) {
-    for (int j = 0; j < wa.num_joints; ++j, ++count) sum += (wa.position(t, j) - wb.position(t, j)).norm();
-    for (int e = 0; e < wa.num_end_sites; ++e, ++count) sum += (wa.end_site(t, e) - wb.end_site(t, e)).norm();
+    const Eigen::Vector3d shift = relative_to_root ? Eigen::Vector3d(wb.position(t, root) - wa.position(t, root))
+                                                   : Eigen::Vector3d::Zero();
+    for (int j = 0; j < wa.num_joints; ++j, ++count) sum += (wa.position(t, j) + shift - wb.position(t, j)).norm();
+    for (int e = 0; e < wa.num_end_sites; ++e, ++count) sum += (wa.end_site(t, e) + shift - wb.end_site(t, e)).norm();
   }
   return count > 0 ? sum / count / height : 0.0;
 }

@@ -59,7 +59,10 @@ RigVariant MakeProportionVariant(const Skeleton& skeleton, const Motion& motion,
 Motion MeanPoseMotion(const Skeleton& skeleton, const Motion& motion);
 // Mean over frames and joints (End Sites included) of the world distance between two motions
 // of one skeleton, divided by `height`: the error a user sees, heading and path kept.
-double MeanWorldError(const Skeleton& skeleton, const Motion& a, const Motion& b, double height);
+// With `relative_to_root`, each position is taken from its frame's path joint, still in world
+// axes: the pose error with the heading kept, without the drift of the integrated path.
+double MeanWorldError(const Skeleton& skeleton, const Motion& a, const Motion& b, double height,
+                      bool relative_to_root = false);
 // The source rig's reference pose carried onto its variant (inserted joints at identity) as
 // a pinned reference: the variant then differs from the source in bones and names only, not
 // in the pose its rotations are measured from. (A variant without a matching profile

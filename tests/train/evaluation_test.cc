@@ -80,6 +80,44 @@ TEST(EvaluationTest, TheCarriedReferencePoseIsTheSourcePoseOnTheVariant) {
   }
 }
 
+TEST(EvaluationTest, TheProportionVariantScalesArmsLegsAndTheRestAndKeepsTheRotations) {
+  auto bvh = ReadBvhFile(testing_support::ExampleRig("human_bandai_walk.bvh"));
+  ASSERT_TRUE(bvh.ok());
+  const Skeleton& s = bvh->skeleton;
+  const RigVariant v = MakeProportionVariant(s, bvh->motion, 1.25, 0.85, 1.1);
+  auto ratio = [&](const std::string& joint) {
+    const int j = s.Find(joint);
+    return v.skeleton.offsets[j].norm() / s.offsets[j].norm();
+  };
+  EXPECT_NEAR(ratio("LowerArm_L"), 1.25, 1e-12);  // inside the arm chain
+  EXPECT_NEAR(ratio("LowerLeg_R"), 0.85, 1e-12);  // inside the leg chain
+  EXPECT_NEAR(ratio("Neck"), 1.1, 1e-12);
+  EXPECT_NEAR(ratio("Shoulder_L"), 1.1, 1e-12);   // where a chain leaves the trunk
+  for (int t = 0; t < bvh->motion.num_frames; t += 7) {
+    for (int j = 0; j < s.num_joints(); ++j) {
+      EXPECT_TRUE(v.motion.rotation(t, j).isApprox(bvh->motion.rotation(t, j)));
+    }
+  }
+  EXPECT_EQ(RetargetError(v.skeleton, v.motion, v.motion, 1.0), 0.0);
+}
+
+TEST(EvaluationTest, TheMeanPoseHoldsEachJointAndTheWorldErrorSeesIt) {
+  auto bvh = ReadBvhFile(testing_support::ExampleRig("human_accad_walk.bvh"));
+  ASSERT_TRUE(bvh.ok());
+  const Skeleton& s = bvh->skeleton;
+  const Motion mean = MeanPoseMotion(s, bvh->motion);
+  const int knee = s.Find("LeftLeg");
+  ASSERT_GE(knee, 0);
+  for (int t = 1; t < mean.num_frames; ++t) {
+    EXPECT_TRUE(mean.rotation(t, knee).isApprox(mean.rotation(0, knee)));
+    EXPECT_TRUE(mean.translation(t, 0).isApprox(bvh->motion.translation(t, 0)));  // the path moves
+  }
+  EXPECT_EQ(MeanWorldError(s, bvh->motion, bvh->motion, 100), 0.0);
+  const double pose = MeanWorldError(s, bvh->motion, mean, 100, true);
+  EXPECT_GT(pose, 0.01);
+  EXPECT_LT(pose, 0.5);
+}
+
 TEST(EvaluationTest, TheRetargetErrorIsZeroForTheTruthAndSeesADisplacement) {
   const BvhFile bvh = BandaiWalk();
   const double height = 170;  // the example rig is in cm
