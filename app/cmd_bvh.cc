@@ -98,23 +98,33 @@ std::vector<OptionSpec> ProfileOptions() {
   return {
       {"--profile", "", "YAML", "use this rig profile (default: the matching one from --profiles)"},
       {"--profiles", "", "DIR", "folder of rig profiles (default: " + DefaultProfilesDir() + ")"},
+      {"--reference", "", "FROM", "standing (default: derived from the motion, as the shipped "
+       "tokenizer sees a rig) or profile (a matching profile's pinned pose, else rest or frame 0)"},
   };
 }
 
-// The rig profile for `skeleton`: --profile, else the most specific match in --profiles (or
-// the default folder when it exists), else the default profile (axes detected, unit unknown).
+// The rig profile for `skeleton`: --profile (as written: a user's override), else the most
+// specific match in --profiles (or the default folder when it exists), else the default
+// profile (axes detected, unit unknown); with the standing reference unless --reference
+// profile asks for the profile's own.
 Result<RigProfile> ChooseProfile(const ParsedArgs& parsed, const Skeleton& skeleton) {
   if (parsed.Has("--profile")) return LoadRigProfile(parsed.Get("--profile"));
   const std::string dir =
       parsed.Has("--profiles") ? parsed.Get("--profiles") : DefaultProfilesDir();
   if (!IsDirectory(dir)) {
     if (parsed.Has("--profiles")) return Status::Error(dir + ": not a folder of rig profiles");
-    return DefaultRigProfile();
+    return parsed.Get("--reference", "standing") == "profile" ? DefaultRigProfile() : StandingIntake();
   }
   Result<std::vector<RigProfile>> profiles = LoadRigProfiles(dir);
   if (!profiles.ok()) return profiles.status();
   const RigProfile* match = FindRigProfile(*profiles, skeleton);
-  return match != nullptr ? *match : DefaultRigProfile();
+  const RigProfile chosen = match != nullptr ? *match : DefaultRigProfile();
+  const std::string reference = parsed.Get("--reference", "standing");
+  if (reference == "profile") return chosen;
+  if (reference != "standing") {
+    return Status::Error("--reference: expected standing or profile, got '" + reference + "'");
+  }
+  return StandingIntake(chosen);
 }
 
 // "+Y" for a unit axis, else the vector.
