@@ -98,28 +98,29 @@ std::vector<OptionSpec> ProfileOptions() {
   return {
       {"--profile", "", "YAML", "use this rig profile (default: the matching one from --profiles)"},
       {"--profiles", "", "DIR", "folder of rig profiles (default: " + DefaultProfilesDir() + ")"},
-      {"--reference", "", "FROM", "standing (default: derived from the motion, as the shipped "
-       "tokenizer sees a rig) or profile (a matching profile's pinned pose, else rest or frame 0)"},
+      {"--reference", "", "FROM", "profile (default, as the shipped tokenizer sees a rig: a "
+       "matching profile's pinned pose, else rest or frame 0) or standing (derived from the "
+       "motion, as models trained with data.reference standing see it)"},
   };
 }
 
 // The rig profile for `skeleton`: --profile (as written: a user's override), else the most
 // specific match in --profiles (or the default folder when it exists), else the default
-// profile (axes detected, unit unknown); with the standing reference unless --reference
-// profile asks for the profile's own.
+// profile (axes detected, unit unknown); --reference standing swaps in the standing intake
+// (StandingIntake: the reference derived from the motion).
 Result<RigProfile> ChooseProfile(const ParsedArgs& parsed, const Skeleton& skeleton) {
   if (parsed.Has("--profile")) return LoadRigProfile(parsed.Get("--profile"));
   const std::string dir =
       parsed.Has("--profiles") ? parsed.Get("--profiles") : DefaultProfilesDir();
   if (!IsDirectory(dir)) {
     if (parsed.Has("--profiles")) return Status::Error(dir + ": not a folder of rig profiles");
-    return parsed.Get("--reference", "standing") == "profile" ? DefaultRigProfile() : StandingIntake();
+    return parsed.Get("--reference", "profile") == "profile" ? DefaultRigProfile() : StandingIntake();
   }
   Result<std::vector<RigProfile>> profiles = LoadRigProfiles(dir);
   if (!profiles.ok()) return profiles.status();
   const RigProfile* match = FindRigProfile(*profiles, skeleton);
   const RigProfile chosen = match != nullptr ? *match : DefaultRigProfile();
-  const std::string reference = parsed.Get("--reference", "standing");
+  const std::string reference = parsed.Get("--reference", "profile");
   if (reference == "profile") return chosen;
   if (reference != "standing") {
     return Status::Error("--reference: expected standing or profile, got '" + reference + "'");
