@@ -691,5 +691,24 @@ TEST(StandingIntakeTest, APinnedProfileFillsJointsItLacksWithAWarning) {
   EXPECT_NE(rig->warnings[0].find("rest rotation"), std::string::npos) << rig->warnings[0];
 }
 
+TEST(StandingIntakeTest, EveryThirdPartyBenchmarkFileReadsAndStands) {
+  // bench/unseen_rigs/files: other exporters' conventions (Z up, metres, CR LF, no End Site,
+  // a static clip, bones along local X). Those kept out of git by their licence are skipped.
+  int read = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(ANYRIG_SOURCE_DIR) +
+                                                               "/bench/unseen_rigs/files")) {
+    if (entry.path().extension() != ".bvh") continue;
+    SCOPED_TRACE(entry.path().filename().string());
+    auto bvh = ReadBvhFile(entry.path().string());
+    ASSERT_TRUE(bvh.ok()) << bvh.status().message();
+    auto clip = EncodeClip(bvh->skeleton, bvh->motion, StandingProfile(), entry.path().string());
+    ASSERT_TRUE(clip.ok()) << clip.status().message();
+    EXPECT_EQ(clip->rig.reference_source.rfind("standing", 0), 0u);
+    for (double v : clip->features.values) ASSERT_TRUE(std::isfinite(v));
+    ++read;
+  }
+  EXPECT_GE(read, 8);
+}
+
 }  // namespace
 }  // namespace anyrig
