@@ -36,7 +36,7 @@ for recon in "$TMP"/bvh/*.reconstructed.bvh; do
     files+=("$TMP/bvh/$stem.walk.bvh")
     labels+=(--label "generated walk")
   fi
-  "$A" render "${files[@]}" "${labels[@]}" --title "$stem" --sheet 5 \
+  "$A" render "${files[@]}" "${labels[@]}" --title "$stem" --sheet 5 --size 900x420 \
     -o "results/unseen_rigs/$stem.png" > /dev/null
 done
 {
