@@ -390,36 +390,31 @@ Eigen::Vector3d DetectUpOfMotion(const Skeleton& s, const WorldMotion& world, in
                                  std::string* source) {
   const int frames = world.num_frames;
   const Eigen::Vector3d candidates[2] = {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()};
-  double spread[2] = {0, 0}, extent[2] = {0, 0}, size = 0;
+  double sum[2] = {0, 0}, sum2[2] = {0, 0}, spread[2], size = 0;
   int votes[2] = {0, 0};
   const RigProfile none;
-  for (int c = 0; c < 2; ++c) {
-    double sum = 0, sum2 = 0;
-    for (int t = 0; t < frames; ++t) {
-      const PoseGeometry g = FrameGeometry(s, world, t, m);
-      double lo = 1e300, hi = -1e300;
-      Eigen::Vector3d box_lo = Eigen::Vector3d::Constant(1e300), box_hi = -box_lo;
-      for (size_t i = 0; i < g.points.size(); ++i) {
-        if (!g.InCanonicalPart(static_cast<int>(i))) continue;
-        const double h = candidates[c].dot(g.points[i]);
-        lo = std::min(lo, h);
-        hi = std::max(hi, h);
-        box_lo = box_lo.cwiseMin(g.points[i]);
-        box_hi = box_hi.cwiseMax(g.points[i]);
-      }
-      sum += lo;
-      sum2 += lo * lo;
-      extent[c] += hi - lo;
-      if (c == 0) {
-        size += (box_hi - box_lo).norm();
-        const Axes axes = DetectAxes(g, none);
-        if (axes.up_source == "legs") {
-          for (int k = 0; k < 2; ++k) votes[k] += axes.up.isApprox(candidates[k]) ? 1 : 0;
-        }
-      }
+  for (int t = 0; t < frames; ++t) {
+    const PoseGeometry g = FrameGeometry(s, world, t, m);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (size_t i = 0; i < g.points.size(); ++i) {
+      if (!g.InCanonicalPart(static_cast<int>(i))) continue;
+      lo = lo.cwiseMin(g.points[i]);
+      hi = hi.cwiseMax(g.points[i]);
     }
-    const double mean = sum / frames;
-    spread[c] = std::sqrt(std::max(0.0, sum2 / frames - mean * mean));
+    size += (hi - lo).norm();
+    for (int c = 0; c < 2; ++c) {
+      const double low = lo[c + 1];  // candidates are +Y and +Z
+      sum[c] += low;
+      sum2[c] += low * low;
+    }
+    const Axes axes = DetectAxes(g, none);
+    if (axes.up_source == "legs") {
+      for (int k = 0; k < 2; ++k) votes[k] += axes.up.isApprox(candidates[k]) ? 1 : 0;
+    }
+  }
+  for (int c = 0; c < 2; ++c) {
+    const double mean = sum[c] / frames;
+    spread[c] = std::sqrt(std::max(0.0, sum2[c] / frames - mean * mean));
   }
   size /= frames;
   // The ground tells when one axis keeps it level (within 2% of the body's size) and the
@@ -435,7 +430,6 @@ Eigen::Vector3d DetectUpOfMotion(const Skeleton& s, const WorldMotion& world, in
   for (int c = 0; c < 2; ++c) {
     if (voted > 0 && 3 * votes[c] >= 2 * voted) legs = c;
   }
-  (void)extent;
   if (ground >= 0 && (legs < 0 || legs == ground)) {
     *source = legs == ground ? "ground and legs" : "ground";
     return candidates[ground];
