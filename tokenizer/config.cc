@@ -76,6 +76,7 @@ std::vector<ConfigField> Fields(TokenizerConfig& c) {
       {"train", "rig_variants", &t.rig_variants},
       {"train", "retarget_share", &t.retarget_share},
       {"train", "reference_variants", &t.reference_variants},
+      {"train", "reference_share", &t.reference_share},
       {"train", "weight_average", &t.weight_average},
   };
 }
@@ -150,6 +151,9 @@ Status TokenizerConfig::Validate() const {
   if (train.reference_variants < 0 || train.reference_variants > 64) {
     return err("train.reference_variants", "must be in [0, 64]");
   }
+  if (!(train.reference_share >= 0 && train.reference_share <= 1)) {
+    return err("train.reference_share", "must be in [0, 1]");
+  }
   if (!(train.weight_average >= 0 && train.weight_average < 1)) {
     return err("train.weight_average", "must be in [0, 1) (0: no weight average)");
   }
@@ -183,6 +187,8 @@ std::string TokenizerConfigToYaml(const TokenizerConfig& config) {
                          copy.train.retarget_share == defaults.retarget_share) ||
                         (f.key == "reference_variants" &&
                          copy.train.reference_variants == defaults.reference_variants) ||
+                        (f.key == "reference_share" &&
+                         copy.train.reference_share == defaults.reference_share) ||
                         (f.key == "weight_average" &&
                          copy.train.weight_average == defaults.weight_average) ||
                         (f.key == "reference" && copy.data.reference == DataConfig().reference);

@@ -90,6 +90,10 @@ struct TrainConfig {
   // Reference-pose variants of every training rig besides them (train/rig_variants.h): the
   // same motion measured from a reference pose taken from a training frame.
   int reference_variants = 0;
+  // Share of sub-batches encoded and decoded on one reference-pose variant of their rig (both
+  // sides the same), drawn before the retarget share: a user's file arrives referenced to its
+  // own standing pose, never to the pooled one training rigs get. 0: none.
+  double reference_share = 0.0;
   // Decay per step of an exponential moving average of the weights (train/weight_average.h),
   // which the run's model file and its validation get; checkpoints keep both. 0: no average.
   double weight_average = 0.0;

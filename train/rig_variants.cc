@@ -44,18 +44,6 @@ double LowPercentile(const Skeleton& s, const Motion& m) {
   return low[k];
 }
 
-// Raw F_m frames [T, J, 26] of `base` -> the motion they describe (frame 0 at the origin).
-Result<Motion> FeaturesToMotion(const CorpusRig& base, const torch::Tensor& frames, double fps) {
-  const torch::Tensor f = frames.to(torch::kFloat).contiguous();
-  DynamicFeatures in;
-  in.Reset(static_cast<int>(f.size(0)), static_cast<int>(f.size(1)), kDynamicFeatureDim, fps);
-  std::copy(f.data_ptr<float>(), f.data_ptr<float>() + in.values.size(), in.values.begin());
-  auto motion = OutputToMotion(base.skeleton, DynamicToOutput(in));
-  if (!motion.ok()) return motion.status().WithPrefix(base.name);
-  motion->fps = fps;
-  return motion;
-}
-
 // Sentence -> embedding: the corpus rigs' own, and each new sentence embedded alone, so a
 // variant's embeddings never depend on what else was embedded in one batch (a resumed run,
 // whose corpus comes from the cache, must build the same variants bit for bit).
@@ -252,6 +240,9 @@ Result<VariantRig> MakeReferenceVariant(const CorpusRig& base, int base_index, i
   unprofiled.motion_root = shape_rig.names[0];
   unprofiled.reference_pose.kind = standing ? ReferencePoseKind::kStanding : ReferencePoseKind::kFrame;
   unprofiled.reference_pose.frame = 0;
+  // The standing intake keeps a profile's up axis (StandingIntake), and the base is canonical
+  // (Y up): a clip lying down must not tip the variant over.
+  if (standing) unprofiled.up = Eigen::Vector3d::UnitY();
   auto canonical =
       MakeCanonicalRig(shape_rig, CarryOntoShape(base, v, shape_rig, *motion), unprofiled);
   if (!canonical.ok()) return canonical.status().WithPrefix(clip.file + " frame " + std::to_string(frame));

@@ -53,6 +53,8 @@ struct StepResult {
   std::map<std::string, double> parts;
   std::vector<tokenizer::CodebookStatistics> codebook;  // per sub-batch, in slot order
   std::vector<int64_t> slots;                           // the slot of each codebook entry
+  // this process's sub-batches: what each was encoded and decoded on, and its loss per window
+  std::vector<std::pair<std::string, double>> sub_batches;
 };
 
 // The rig variants of a run (train.rig_variants) and how sub-batches use them.
@@ -62,9 +64,18 @@ struct Variants {
   FeatureOptions features;
   double fps = 20;
   double share = 0;  // training: fraction of sub-batches retargeted
+  int shapes_per_rig = 0;        // rigs[r][0..shapes_per_rig) are shape variants, the rest
+  double reference_share = 0;    // reference-pose ones; training: the own-reference share
   bool empty() const { return rigs.empty(); }
 };
-enum class Retarget { kNone, kShare, kAll };
+// kShare: training's seeded shares; kAll: every sub-batch decoded on a variant; kReference:
+// every sub-batch encoded and decoded on one reference-pose variant (a user's file's case).
+enum class Retarget { kNone, kShare, kAll, kReference };
+// Normalised features beyond this many standard deviations (and twice the rig's own largest)
+// mark a degenerate variant.
+constexpr double kVariantFeatureBound = 40;
+// A sub-batch loss this many times the running mean is logged as a spike.
+constexpr double kSpikeFactor = 10;
 
 // Forward (and backward when `train`) of the sub-batches; loss weighted by windows. With
 // kShare a seeded share of the sub-batches is encoded on its rig and decoded on one of its
@@ -86,17 +97,45 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
     const tokenizer::RigTensors* in_rig = &rigs[sb.rig];
     const tokenizer::RigTensors* out_rig = in_rig;
     torch::Tensor in_raw = sb.features, out_raw = sb.features;
+    std::string route;  // for the log of loss spikes
+    int k_used = 0;
     if (variants != nullptr && retarget != Retarget::kNone && !variants->empty() &&
         !variants->rigs[sb.rig].empty()) {
       const std::vector<VariantRig>& mine = variants->rigs[sb.rig];
+      const int references = static_cast<int>(mine.size()) - variants->shapes_per_rig;
+      // its own stream, so runs without the share keep their draws
+      std::mt19937_64 own(StepSeed(seed, step, 6 + 1000 * sb.slot));
+      const bool own_reference =
+          references > 0 &&
+          (retarget == Retarget::kReference ||
+           (retarget == Retarget::kShare && variants->reference_share > 0 &&
+            std::uniform_real_distribution<double>(0, 1)(own) < variants->reference_share));
       std::mt19937_64 vr(StepSeed(seed, step, 5 + 1000 * sb.slot));
       std::uniform_real_distribution<double> unit(0, 1);
-      const bool use = retarget == Retarget::kAll || unit(vr) < variants->share;
+      if (own_reference) {
+        const int k = variants->shapes_per_rig +
+                      (retarget == Retarget::kReference
+                           ? (sb.rig + sb.slot) % references
+                           : std::uniform_int_distribution<int>(0, references - 1)(own));
+        auto f = VariantFeatures(variants->corpus->rigs[sb.rig], mine[k], sb.features,
+                                 variants->fps, variants->features);
+        if (!f.ok()) {
+          r.status = f.status();
+          return r;
+        }
+        in_raw = out_raw = std::move(f).value();
+        in_rig = out_rig = &mine[k].tensors;
+        k_used = k;
+      }
+      const bool use =
+          !own_reference && retarget != Retarget::kReference &&
+          (retarget == Retarget::kAll || unit(vr) < variants->share);
       const int k = retarget == Retarget::kAll
                         ? (sb.rig + sb.slot) % static_cast<int>(mine.size())
                         : std::uniform_int_distribution<int>(0, static_cast<int>(mine.size()) - 1)(vr);
       const bool onto_variant = retarget == Retarget::kAll || unit(vr) < 0.5;
       if (use) {
+        k_used = k;
         auto f = VariantFeatures(variants->corpus->rigs[sb.rig], mine[k], sb.features,
                                  variants->fps, variants->features);
         if (!f.ok()) {
@@ -105,6 +144,10 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
         }
         (onto_variant ? out_raw : in_raw) = std::move(f).value();
         (onto_variant ? out_rig : in_rig) = &mine[k].tensors;
+      }
+      if (own_reference || use) {
+        route = variants->corpus->rigs[sb.rig].name + (own_reference ? " on " : onto_variant ? " -> " : " <- ") +
+                mine[k_used].rig.name;
       }
     }
     const int64_t B = sb.features.size(0);
@@ -141,6 +184,13 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
     const torch::Tensor loss = (terms.total + reg) * share;
     if (train) loss.backward();
     r.loss += loss.item<double>();
+    if (train) {
+      r.sub_batches.emplace_back(route.empty() ? (variants != nullptr && variants->corpus != nullptr
+                                                      ? variants->corpus->rigs[sb.rig].name
+                                                      : std::to_string(sb.rig))
+                                               : route,
+                                 loss.item<double>() / share);
+    }
     r.jp += terms.joint_position_error * share;
     for (const auto& [k, v] : terms.values) r.parts[k] += v * share;
     r.windows += B;
@@ -318,6 +368,8 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   variants.corpus = &*corpus;
   variants.fps = cfg.data.fps;
   variants.share = cfg.train.retarget_share;
+  variants.shapes_per_rig = cfg.train.rig_variants;
+  variants.reference_share = cfg.train.reference_share;
   variants.features.contact_height = cfg.data.contact_height;
   variants.features.contact_speed = cfg.data.contact_speed;
   if (cfg.train.rig_variants > 0 || cfg.train.reference_variants > 0) {
@@ -327,11 +379,47 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
                                 train_clips, cfg.data.reference == "standing");
     if (!made.ok()) return made.status().WithPrefix("train.rig_variants");
     variants.rigs = std::move(made).value();
+    // A variant whose features of its rig's first training window lie far outside the
+    // statistics (a degenerate canonical form: a flat rig measured sideways, say) would blow
+    // the loss and the codebooks up; such variants are left out and named.
+    int dropped = 0;
+    for (size_t r = 0; r < variants.rigs.size(); ++r) {
+      const auto first = std::find_if(train_clips.begin(), train_clips.end(),
+                                      [&](int c) { return corpus->clips[c].rig == static_cast<int>(r); });
+      if (first == train_clips.end()) continue;
+      const CorpusClip& clip = corpus->clips[*first];
+      const torch::Tensor window =
+          clip.features.narrow(0, 0, std::min<int64_t>(clip.frames(), cfg.data.window)).unsqueeze(0);
+      const double base = model->NormalizeInput(window, rigs[r]).abs().max().item<double>();
+      std::vector<VariantRig> kept;
+      int kept_shapes = 0;
+      for (size_t k = 0; k < variants.rigs[r].size(); ++k) {
+        VariantRig& v = variants.rigs[r][k];
+        auto f = VariantFeatures(corpus->rigs[r], v, window, cfg.data.fps, variants.features);
+        const double worst =
+            f.ok() ? model->NormalizeInput(*f, v.tensors).abs().max().item<double>() : INFINITY;
+        if (std::isfinite(worst) && worst <= std::max(kVariantFeatureBound, 2 * base)) {
+          kept_shapes += static_cast<int>(k) < cfg.train.rig_variants;
+          kept.push_back(std::move(v));
+          continue;
+        }
+        ++dropped;
+        log << "rig variant left out: " << v.rig.name << " (its largest normalised feature "
+            << Fmt(worst, 3) << " sd, the rig's own " << Fmt(base, 3) << ")\n";
+      }
+      if (kept_shapes != cfg.train.rig_variants) {
+        return Status::Error("train.rig_variants: a shape variant of " + corpus->rigs[r].name +
+                             " is degenerate");
+      }
+      variants.rigs[r] = std::move(kept);
+    }
+    if (dropped > 0) log << "rig variants left out: " << dropped << "\n";
     log << "rig variants: " << cfg.train.rig_variants << " shape and "
         << cfg.train.reference_variants << " reference-pose variants of each of "
         << corpus->rigs.size() << " rigs in "
         << Fmt(std::chrono::duration<double>(Clock::now() - began).count(), 3)
-        << " s, retarget share " << variants.share << "\n";
+        << " s, retarget share " << variants.share << ", own-reference share "
+        << variants.reference_share << "\n";
   }
   WindowSampler sampler(*corpus, train_clips, cfg.data, cfg.bottleneck.downsample);
   WindowSampler validation(*corpus, val_clips, cfg.data, cfg.bottleneck.downsample);
@@ -400,6 +488,7 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   double windows_since = 0, loss_acc = 0, jp_acc = 0, comm_since = 0;
   int acc_n = 0;
   model->network->train();
+  double typical_loss = 0;  // a running mean of sub-batch losses (spikes clipped)
   while (step < last) {
     const double lr = LearningRate(cfg.train, step);
     const std::vector<SubBatch> batches = sampler.Sample(
@@ -408,6 +497,16 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
     StepResult r = RunBatches(*model, batches, rigs, true, o.seed, step, cfg.train.batch,
                               &variants, Retarget::kShare);
     if (!r.status.ok()) return r.status.WithPrefix("step " + std::to_string(step));
+    // A sub-batch far above the run's usual loss is named in this rank's log: which rigs or
+    // variants make training unstable.
+    for (const auto& [route, sub_loss] : r.sub_batches) {
+      if (typical_loss > 0 && sub_loss > kSpikeFactor * typical_loss) {
+        log << "loss spike at step " << step + 1 << ": " << Fmt(sub_loss) << " (usually "
+            << Fmt(typical_loss, 3) << ") on " << route << "\n";
+      }
+      typical_loss = typical_loss > 0 ? 0.99 * typical_loss + 0.01 * std::min(sub_loss, 3 * typical_loss)
+                                      : sub_loss;
+    }
     const double comm_before = (*comm)->communication_seconds();
     Status synced = (*comm)->AllReduceGradients(adam.params());
     tokenizer::CodebookStatistics codebook;
@@ -466,6 +565,13 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
         if (!vr.status.ok()) return vr.status.WithPrefix("validation");
         log << "validate step " << step << " retarget jp " << Fmt(100 * vr.jp, 3)
             << "%h (the same windows decoded onto rig variants)\n";
+        if (cfg.train.reference_variants > 0) {
+          StepResult own = RunBatches(*model, val_batches, rigs, false, o.seed, step,
+                                      cfg.train.batch, &variants, Retarget::kReference);
+          if (!own.status.ok()) return own.status.WithPrefix("validation");
+          log << "validate step " << step << " own-reference jp " << Fmt(100 * own.jp, 3)
+              << "%h (the same windows encoded and decoded on reference-pose variants)\n";
+        }
       }
       model->network->train();
       log << std::flush;

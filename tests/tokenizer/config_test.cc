@@ -287,6 +287,14 @@ TEST(TokenizerConfigTest, LaterKeysAtTheirDefaultsLeaveTheYamlAsBefore) {
   c.train.retarget_share = 1.5;
   EXPECT_NE(c.Validate().message().find("train.retarget_share"), std::string::npos);
   c.train.retarget_share = 0.25;
+  EXPECT_EQ(plain.find("reference_share"), std::string::npos) << plain;
+  c.train.reference_share = 0.7;
+  auto own = ParseTokenizerConfig(TokenizerConfigToYaml(c), "dumped.yaml");
+  ASSERT_TRUE(own.ok()) << own.status().message();
+  EXPECT_EQ(own->train.reference_share, 0.7);
+  c.train.reference_share = -0.1;
+  EXPECT_NE(c.Validate().message().find("train.reference_share"), std::string::npos);
+  c.train.reference_share = 0;
   EXPECT_EQ(plain.find("weight_average"), std::string::npos) << plain;
   c.train.weight_average = 0.998;
   auto averaged = ParseTokenizerConfig(TokenizerConfigToYaml(c), "dumped.yaml");

@@ -370,6 +370,29 @@ TEST_F(TrainerTest, RigVariantsTrainAndValidateTheRetargetingLoss) {
   EXPECT_EQ(DifferentTensors(*with, *resumed), std::vector<std::string>{});
 }
 
+// train.reference_share: sub-batches encoded and decoded on one reference-pose variant (a
+// user's file's own reference), validated that way too; it changes the training.
+TEST_F(TrainerTest, OwnReferenceShareTrainsOnReferenceVariants) {
+  WriteManifestWithATestClip();
+  const std::string base = "  rig_variants: 1\n  reference_variants: 2\n  retarget_share: 0.0\n";
+  auto options = [&](const std::string& out, const std::string& extra) {
+    return ManifestRun(out, ConfigWith(out + ".yaml", base + extra));
+  };
+  const std::string own = Train(options("own", "  reference_share: 1.0\n"));
+  EXPECT_TRUE(Contains(own, "own-reference share 1")) << own;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(own, m, std::regex(R"(validate step 5 own-reference jp ([0-9.e+-]+)%h)")))
+      << own;
+  EXPECT_GT(std::stod(m[1]), 0);
+  for (const auto& l : LoggedLosses(own)) EXPECT_TRUE(std::isfinite(l.second));
+  Train(options("none", ""));
+  auto with = LoadModel(dir_.File("own/model.h5"));
+  auto without = LoadModel(dir_.File("none/model.h5"));
+  ASSERT_TRUE(with && without);
+  EXPECT_NE(with->Hash(), without->Hash());
+  EXPECT_GT(DifferentTensors(*with, *without).size(), 0u);
+}
+
 TEST_F(TrainerTest, ErrorsNameWhatIsWrong) {
   std::ostringstream log;
   TrainTokenizerOptions o = Options("run", 2);
