@@ -67,8 +67,10 @@ Status Metrics(const train::MotionCodec& codec, const train::MotionGenerator& ge
   co.verbose = false;
   auto corpus = train::LoadCorpus(co, codec.model().config().data, encoder);
   if (!corpus.ok()) return corpus.status();
-  auto tokens = train::BuildTokenCorpus(codec, *corpus, encoder,
-                                        gen.model().config().train.loop_seconds, "", false);
+  train::TokenCorpusOptions token_options;
+  token_options.loop_seconds = gen.model().config().train.loop_seconds;
+  token_options.verbose = false;
+  auto tokens = train::BuildTokenCorpus(codec, *corpus, encoder, token_options);
   if (!tokens.ok()) return tokens.status();
   train::EvaluatorOptions eo;
   eo.steps = steps;

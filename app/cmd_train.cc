@@ -352,6 +352,61 @@ ModelFileStep ReadModelFileStep(const std::string& path) {
   return out;
 }
 
+bool IsGeneratorFile(const std::string& path) {
+  auto r = anyrig::tokenizer::Hdf5Reader::Open(path);
+  if (!r.ok()) return false;
+  auto format = (*r)->ReadString("", "format");
+  return format.ok() && *format == "anyrig-generator";
+}
+
+// The generator files' half of `anyrig model average`: the mean of every network parameter.
+int AverageGenerators(const std::vector<std::string>& paths, const std::string& out, bool half) {
+  std::vector<std::unique_ptr<anyrig::generator::GeneratorModel>> models;
+  std::vector<const anyrig::generator::GeneratorModel*> views;
+  std::string steps;
+  int64_t last_step = 0;
+  for (const std::string& path : paths) {
+    anyrig::tokenizer::TrainingState state;
+    int64_t step = 0;
+    auto r = anyrig::tokenizer::Hdf5Reader::Open(path);
+    const bool checkpoint = r.ok() && (*r)->ReadInt("", "step").ok();
+    if (r.ok() && !checkpoint) {
+      auto trained = (*r)->ReadString("", "trained_steps");
+      if (trained.ok()) step = std::atoll(trained->c_str());
+    }
+    auto m = anyrig::generator::LoadGeneratorModel(path, checkpoint ? &state : nullptr);
+    if (!m.ok()) {
+      std::cerr << "anyrig model average: " << m.status().message() << "\n";
+      return kExitInput;
+    }
+    if (checkpoint) step = state.step;
+    models.push_back(std::move(m).value());
+    views.push_back(models.back().get());
+    steps += (steps.empty() ? "" : " ") + std::to_string(step);
+    last_step = std::max(last_step, step);
+  }
+  for (size_t i = 0; i + 1 < models.size(); ++i) {
+    const anyrig::Status same = anyrig::generator::CheckSameGeneratorNetwork(*models[i], *models.back());
+    if (!same.ok()) {
+      std::cerr << "anyrig model average: " << paths[i] << " does not mix with " << paths.back()
+                << ": " << same.message() << "\n";
+      return kExitInput;
+    }
+  }
+  anyrig::Status s = anyrig::generator::AverageGeneratorParameters(views, *models.back());
+  if (s.ok()) {
+    s = anyrig::generator::SaveGeneratorModel(
+        out, *models.back(), nullptr, half,
+        {{"trained_steps", std::to_string(last_step)}, {"averaged_steps", steps}});
+  }
+  if (!s.ok()) {
+    std::cerr << "anyrig model average: " << s.message() << "\n";
+    return kExitInput;
+  }
+  std::cerr << "wrote " << out << " (mean of generator steps " << steps << ")\n";
+  return 0;
+}
+
 // `anyrig model average A.h5 B.h5 ... -o MODEL.h5 [--half]`: the mean of the parameters of
 // checkpoints (or models) of one run, with the codebooks of the last. Checkpoints a few minutes
 // apart scatter by ~7 % in Bandai JP; their mean is a less noisy pick to ship.
@@ -361,8 +416,12 @@ int RunAverage(const std::vector<std::string>& args) {
   auto parsed = anyrig::app::ParseArgs(args, 2, specs);
   if (!parsed.ok() || parsed->positional.size() < 2 || !parsed->Has("-o")) {
     std::cerr << "usage: anyrig model average A.h5 B.h5 ... -o MODEL.h5 [--half]\n"
-                 "  (two or more checkpoints or models of one run; codebooks from the last)\n";
+                 "  (two or more checkpoints or models of one run, tokenizers (codebooks from\n"
+                 "  the last) or generators)\n";
     return kExitUsage;
+  }
+  if (IsGeneratorFile(parsed->positional.front())) {
+    return AverageGenerators(parsed->positional, parsed->Get("-o"), parsed->Has("--half"));
   }
   std::vector<std::unique_ptr<anyrig::tokenizer::TokenizerModel>> models;
   std::vector<const anyrig::tokenizer::TokenizerModel*> views;

@@ -39,6 +39,10 @@ std::vector<ConfigField> Fields(GeneratorConfig& c) {
       {"train", "creature_share", &t.creature_share},
       {"train", "loop_seconds", &t.loop_seconds},
       {"train", "length_weight", &t.length_weight},
+      {"train", "segments", &t.segments},
+      {"train", "mirror", &t.mirror},
+      {"train", "weight_average", &t.weight_average},
+      {"train", "patience", &t.patience},
       {"train", "log_every", &t.log_every},
       {"train", "validate_every", &t.validate_every},
       {"train", "checkpoint_minutes", &t.checkpoint_minutes},
@@ -79,6 +83,10 @@ Status GeneratorConfig::Validate() const {
     return err("train.creature_share", "must be in [0, 1]");
   }
   if (!(train.loop_seconds >= 0)) return err("train.loop_seconds", "must be >= 0");
+  if (!(train.weight_average >= 0 && train.weight_average < 1)) {
+    return err("train.weight_average", "must be in [0, 1) (0: no weight average)");
+  }
+  if (train.patience < 0) return err("train.patience", "must be >= 0 (0: no early stop)");
   if (train.log_every < 1 || train.validate_every < 1) {
     return err("train.log_every", "log_every and validate_every must be positive");
   }

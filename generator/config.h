@@ -35,6 +35,17 @@ struct GeneratorTrainConfig {
   double creature_share = 0.5;  // fraction of samples from creature clips (species uniform)
   double loop_seconds = 4.0;    // creature loops are repeated to at least this length
   double length_weight = 0.5;   // weight of the length estimator's loss
+  // Data (train/generator_trainer.h): the manifest's caption segments as clips of their own;
+  // every training clip of a rig with left/right names also mirrored, its captions' sides
+  // swapped.
+  bool segments = true;
+  bool mirror = false;
+  // Decay per step of an exponential moving average of the weights (train/weight_average.h),
+  // which validation and the run's model file get. 0: none.
+  double weight_average = 0.0;
+  // Early stop: after this many validations without a better held-out masked cross-entropy the
+  // run stops; the run's model file then holds the best validated weights. 0: off.
+  int patience = 0;
   int log_every = 50;
   int validate_every = 500;
   double checkpoint_minutes = 5;

@@ -35,6 +35,46 @@ std::string DefaultGeneratorPath() {
   return std::string(ANYRIG_SOURCE_DIR) + "/models/generator.h5";
 }
 
+Status CheckSameGeneratorNetwork(const GeneratorModel& a, const GeneratorModel& b) {
+  GeneratorConfig ca = a.config(), cb = b.config();
+  ca.train = cb.train = GeneratorTrainConfig{};
+  ca.sample = cb.sample = GeneratorSampleConfig{};
+  if (GeneratorConfigToYaml(ca) != GeneratorConfigToYaml(cb)) {
+    return Status::Error("another network config (model section)");
+  }
+  const TokenVocabulary &va = a.vocabulary(), &vb = b.vocabulary();
+  if (va.tokenizer_hash != vb.tokenizer_hash || va.layers != vb.layers ||
+      va.codebook_size != vb.codebook_size) {
+    return Status::Error("trained on the tokens of another tokenizer");
+  }
+  return Status::Ok();
+}
+
+Status AverageGeneratorParameters(const std::vector<const GeneratorModel*>& models,
+                                  GeneratorModel& into) {
+  if (models.empty()) return Status::Error("AverageGeneratorParameters: no models to average");
+  for (size_t i = 0; i < models.size(); ++i) {
+    Status same = CheckSameGeneratorNetwork(*models[i], into);
+    if (!same.ok()) {
+      return same.WithPrefix("model " + std::to_string(i + 1) + " of " + std::to_string(models.size()));
+    }
+  }
+  torch::NoGradGuard no_grad;
+  std::map<std::string, torch::Tensor> sums;
+  for (const GeneratorModel* m : models) {
+    for (const auto& p : m->network->named_parameters(true)) {
+      const torch::Tensor v = p.value().detach().to(torch::kDouble);
+      auto it = sums.find(p.key());
+      if (it == sums.end()) sums.emplace(p.key(), v.clone());
+      else it->second.add_(v);
+    }
+  }
+  for (auto& p : into.network->named_parameters(true)) {
+    p.value().copy_((sums.at(p.key()) / static_cast<double>(models.size())).to(p.value().dtype()));
+  }
+  return Status::Ok();
+}
+
 Status SaveGeneratorModel(const std::string& path, const GeneratorModel& model,
                           const tokenizer::TrainingState* state, bool half,
                           const std::map<std::string, std::string>& attributes) {

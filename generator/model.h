@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "generator/config.h"
 #include "generator/network.h"
@@ -51,6 +52,13 @@ Status SaveGeneratorModel(const std::string& path, const GeneratorModel& model,
 // Strict: format, version, config, vocabulary, every tensor with its shape; errors name them.
 Result<std::unique_ptr<GeneratorModel>> LoadGeneratorModel(const std::string& path,
                                                            tokenizer::TrainingState* state = nullptr);
+
+// Ok when `a` and `b` have the same network (model section and token vocabulary; the train and
+// sample sections may differ), so their weights can be averaged.
+Status CheckSameGeneratorNetwork(const GeneratorModel& a, const GeneratorModel& b);
+// `into` gets the mean of the parameters of `models` (each checked against it).
+Status AverageGeneratorParameters(const std::vector<const GeneratorModel*>& models,
+                                  GeneratorModel& into);
 
 // $ANYRIG_GENERATOR if set, else <source>/models/generator.h5.
 std::string DefaultGeneratorPath();

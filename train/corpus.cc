@@ -14,6 +14,7 @@
 #include "skeleton/describer.h"
 #include "skeleton/feature_path.h"
 #include "skeleton/kinematics.h"
+#include "skeleton/mirror.h"
 #include "skeleton/resample.h"
 #include "skeleton/root_travel.h"
 #include "text/sentence_encoder.h"
@@ -534,6 +535,32 @@ Result<FeatureStats> ComputeCorpusStats(const Corpus& corpus, const std::vector<
     }
   }
   return acc.Finish();
+}
+
+Result<Motion> FeaturesToMotion(const CorpusRig& rig, const torch::Tensor& frames, double fps) {
+  const torch::Tensor f = frames.to(torch::kFloat).contiguous();
+  DynamicFeatures in;
+  in.Reset(static_cast<int>(f.size(0)), static_cast<int>(f.size(1)), kDynamicFeatureDim, fps);
+  std::copy(f.data_ptr<float>(), f.data_ptr<float>() + in.values.size(), in.values.begin());
+  auto motion = OutputToMotion(rig.skeleton, DynamicToOutput(in));
+  if (!motion.ok()) return motion.status().WithPrefix(rig.name);
+  motion->fps = fps;
+  return motion;
+}
+
+Result<torch::Tensor> MirroredFeatures(const CorpusRig& rig, const std::vector<int>& partners,
+                                       const torch::Tensor& features, double fps,
+                                       const FeatureOptions& options) {
+  auto motion = FeaturesToMotion(rig, features, fps);
+  if (!motion.ok()) return motion.status();
+  const Motion mirrored = MirrorMotion(rig.skeleton, *motion, partners);
+  DynamicFeatures out;
+  Status s = FeatureExtractor(options).Extract(rig.skeleton, mirrored, &out);
+  if (!s.ok()) return s.WithPrefix(rig.name + " mirrored");
+  if (static_cast<int64_t>(out.values.size()) != features.numel()) {
+    return Status::Error(rig.name + ": mirrored features of another shape");
+  }
+  return torch::from_blob(out.values.data(), features.sizes(), torch::kFloat).clone();
 }
 
 }  // namespace anyrig::train

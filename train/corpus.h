@@ -89,6 +89,15 @@ std::string DescriptionOverridesFor(const std::string& bvh_path);
 Result<tokenizer::RigTensors> MakeRigTensors(const CorpusRig& rig, const FeatureStats& stats,
                                              int text_dim);
 
+// Raw F_m frames [T, J, 26] on `rig` -> the motion they describe (frame 0 at the origin).
+Result<Motion> FeaturesToMotion(const CorpusRig& rig, const torch::Tensor& frames, double fps);
+
+// Raw F_m [T, J, 26] of a clip on `rig` -> the same clip mirrored left/right (skeleton/mirror.h;
+// `partners` from MirrorPartners of rig.skeleton), as raw F_m at `fps`.
+Result<torch::Tensor> MirroredFeatures(const CorpusRig& rig, const std::vector<int>& partners,
+                                       const torch::Tensor& features, double fps,
+                                       const FeatureOptions& options);
+
 // Feature statistics of the clips in `clip_indices` (and their rigs).
 Result<FeatureStats> ComputeCorpusStats(const Corpus& corpus, const std::vector<int>& clip_indices);
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <random>
 #include <set>
@@ -14,6 +15,8 @@
 #include "generator/model.h"
 #include "generator/sampling.h"
 #include "skeleton/features.h"
+#include "skeleton/manifest.h"
+#include "skeleton/mirror.h"
 #include "text/sentence_encoder.h"
 #include "tokenizer/hdf5_io.h"
 #include "train/adam.h"
@@ -23,6 +26,7 @@
 #include "train/fine_tune.h"
 #include "train/sampler.h"
 #include "train/tokens_file.h"
+#include "train/weight_average.h"
 
 namespace anyrig::train {
 namespace {
@@ -256,8 +260,8 @@ torch::Tensor RepeatLoop(const torch::Tensor& features, int frames) {
 }
 
 Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& corpus,
-                                     text::SentenceEncoder* encoder, double loop_seconds,
-                                     const std::string& cache, bool verbose) {
+                                     text::SentenceEncoder* encoder,
+                                     const TokenCorpusOptions& options) {
   const tokenizer::TokenizerConfig& tc = codec.model().config();
   TokenCorpus out;
   for (const CorpusRig& rig : corpus.rigs) {
@@ -266,26 +270,46 @@ Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& cor
     out.rigs.push_back(std::move(t).value());
     out.rig_names.push_back(rig.name);
   }
-  // Cached tokens: the same tokenizer, the same clips in the same order.
-  std::vector<torch::Tensor> tokens(corpus.clips.size());
-  bool cached = false;
-  struct stat st;
-  if (!cache.empty() && stat(cache.c_str(), &st) == 0) {
-    auto file = ReadTokensFile(cache);
-    if (file.ok() && file->model_hash == codec.model_hash() &&
-        file->clips.size() == corpus.clips.size()) {
-      cached = true;
-      for (size_t i = 0; i < corpus.clips.size() && cached; ++i) {
-        cached = file->clips[i].source == corpus.clips[i].file;
-        tokens[i] = file->clips[i].tokens.to(torch::kLong);
-      }
-    }
-  }
-  const int loop_frames = static_cast<int>(std::ceil(loop_seconds * tc.data.fps));
+  const int loop_frames = static_cast<int>(std::ceil(options.loop_seconds * tc.data.fps));
   std::vector<bool> looped(corpus.clips.size(), false);
   for (size_t i = 0; i < corpus.clips.size(); ++i) {
     const CorpusClip& c = corpus.clips[i];
     looped[i] = c.family != "human" && c.frames() < loop_frames && IsLoop(c.features);
+  }
+  // The clips to tokenize: every corpus clip, then the mirrored training clips.
+  std::vector<std::vector<int>> partners(corpus.rigs.size());
+  if (options.mirror) {
+    for (size_t r = 0; r < corpus.rigs.size(); ++r) {
+      auto p = MirrorPartners(corpus.rigs[r].skeleton);
+      if (p.ok()) partners[r] = std::move(p).value();
+    }
+  }
+  struct Item {
+    int clip;
+    bool mirrored;
+  };
+  std::vector<Item> items;
+  for (size_t i = 0; i < corpus.clips.size(); ++i) items.push_back({static_cast<int>(i), false});
+  for (size_t i = 0; i < corpus.clips.size(); ++i) {
+    const CorpusClip& c = corpus.clips[i];
+    if (c.split == "train" && !partners[c.rig].empty()) items.push_back({static_cast<int>(i), true});
+  }
+  const auto source_of = [&](const Item& item) {
+    return corpus.clips[item.clip].file + (item.mirrored ? " (mirrored)" : "");
+  };
+  // Cached tokens: the same tokenizer, the same clips in the same order.
+  std::vector<torch::Tensor> tokens(items.size());
+  bool cached = false;
+  struct stat st;
+  if (!options.cache.empty() && stat(options.cache.c_str(), &st) == 0) {
+    auto file = ReadTokensFile(options.cache);
+    if (file.ok() && file->model_hash == codec.model_hash() && file->clips.size() == items.size()) {
+      cached = true;
+      for (size_t i = 0; i < items.size() && cached; ++i) {
+        cached = file->clips[i].source == source_of(items[i]);
+        tokens[i] = file->clips[i].tokens.to(torch::kLong);
+      }
+    }
   }
   if (!cached) {
     TokensFile file;
@@ -294,49 +318,82 @@ Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& cor
     file.codebook_size = tc.bottleneck.codebook_size;
     file.downsample = tc.bottleneck.downsample;
     file.model_fps = tc.data.fps;
-    for (size_t i = 0; i < corpus.clips.size(); ++i) {
-      const CorpusClip& c = corpus.clips[i];
-      if (verbose && (i % 50 == 0 || i + 1 == corpus.clips.size())) {
-        std::cerr << "\rtokenizing the corpus: " << i + 1 << "/" << corpus.clips.size() << std::flush;
+    for (size_t i = 0; i < items.size(); ++i) {
+      const CorpusClip& c = corpus.clips[items[i].clip];
+      if (options.verbose && (i % 50 == 0 || i + 1 == items.size())) {
+        std::cerr << "\rtokenizing the corpus: " << i + 1 << "/" << items.size() << std::flush;
       }
-      const torch::Tensor f = looped[i] ? RepeatLoop(c.features, loop_frames) : c.features;
+      torch::Tensor f = looped[items[i].clip] ? RepeatLoop(c.features, loop_frames) : c.features;
+      if (items[i].mirrored) {
+        auto m = MirroredFeatures(corpus.rigs[c.rig], partners[c.rig], f, tc.data.fps, options.features);
+        if (!m.ok()) return m.status().WithPrefix(c.file);
+        f = std::move(m).value();
+      }
       auto t = codec.TokenizeFeatures(f, out.rigs[c.rig]);
       if (!t.ok()) return t.status().WithPrefix(c.file);
       tokens[i] = t->to(torch::kLong);
       TokenClip tc_clip;
-      tc_clip.name = TokenGroupName(c.file);
-      tc_clip.source = c.file;
+      tc_clip.source = source_of(items[i]);
+      tc_clip.name = TokenGroupName(tc_clip.source);
       tc_clip.fps = c.source_fps;
       tc_clip.frames = c.frames();
       tc_clip.model_frames = f.size(0);
       tc_clip.rig_hash = corpus.rigs[c.rig].key;
-      tc_clip.captions = c.captions;
+      for (const std::string& text : c.captions) {
+        tc_clip.captions.push_back(items[i].mirrored ? MirrorCaption(text) : text);
+      }
       tc_clip.tokens = *t;
       file.clips.push_back(std::move(tc_clip));
     }
-    if (verbose) std::cerr << "\n";
-    if (!cache.empty()) {
-      Status s = WriteTokensFile(cache, file);
+    if (options.verbose) std::cerr << "\n";
+    if (!options.cache.empty()) {
+      Status s = WriteTokensFile(options.cache, file);
       if (!s.ok()) std::cerr << "token corpus: cache not written: " << s.message() << "\n";
     }
   }
   std::map<std::string, int> caption_row;
-  for (size_t i = 0; i < corpus.clips.size(); ++i) {
-    const CorpusClip& c = corpus.clips[i];
+  const auto caption_rows = [&](const std::vector<std::string>& texts, bool mirrored) {
+    std::vector<int> rows;
+    for (const std::string& original : texts) {
+      const std::string text = mirrored ? MirrorCaption(original) : original;
+      auto [it, added] = caption_row.emplace(text, static_cast<int>(out.captions.size()));
+      if (added) out.captions.push_back(text);
+      rows.push_back(it->second);
+    }
+    return rows;
+  };
+  const double tokens_per_second = tc.data.fps / tc.bottleneck.downsample;
+  for (size_t i = 0; i < items.size(); ++i) {
+    const CorpusClip& c = corpus.clips[items[i].clip];
     TokenSequence s;
-    s.file = c.file;
+    s.file = source_of(items[i]);
     s.species = c.species;
     s.family = c.family;
     s.split = c.split;
     s.rig = c.rig;
     s.tokens = tokens[i];
-    s.looped = looped[i];
-    for (const std::string& text : c.captions) {
-      auto [it, added] = caption_row.emplace(text, static_cast<int>(out.captions.size()));
-      if (added) out.captions.push_back(text);
-      s.captions.push_back(it->second);
-    }
+    s.looped = looped[items[i].clip];
+    s.mirrored = items[i].mirrored;
+    s.captions = caption_rows(c.captions, items[i].mirrored);
+    // Each caption segment: a sequence of its own, cut from the clip's tokens.
+    const auto segments = options.segments.find(c.file);
     out.sequences.push_back(std::move(s));
+    if (segments == options.segments.end()) continue;
+    const int64_t length = tokens[i].size(0);
+    for (const CaptionSegment& g : segments->second) {
+      const int64_t a = std::max<int64_t>(0, static_cast<int64_t>(std::floor(g.start_s * tokens_per_second)));
+      const int64_t b = std::min<int64_t>(length, static_cast<int64_t>(std::ceil(g.end_s * tokens_per_second)));
+      if (b - a < 2 || g.captions.empty()) continue;
+      TokenSequence part = out.sequences.back();
+      std::ostringstream name;
+      name << source_of(items[i]) << " [" << g.start_s << " s, " << g.end_s << " s]";
+      part.file = name.str();
+      part.tokens = tokens[i].narrow(0, a, b - a);
+      part.looped = false;
+      part.segment = true;
+      part.captions = caption_rows(g.captions, items[i].mirrored);
+      out.sequences.push_back(std::move(part));
+    }
   }
   if (out.captions.empty()) {
     out.text = torch::zeros({0, 512});
@@ -344,6 +401,17 @@ Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& cor
     auto e = encoder->Embed(out.captions);
     if (!e.ok()) return e.status().WithPrefix("captions");
     out.text = torch::tensor(*e).view({static_cast<int64_t>(out.captions.size()), -1});
+  }
+  return out;
+}
+
+std::map<std::string, std::vector<CaptionSegment>> ManifestSegments(const std::string& manifest) {
+  std::map<std::string, std::vector<CaptionSegment>> out;
+  if (manifest.empty()) return out;
+  auto entries = ReadManifest(manifest);
+  if (!entries.ok()) return out;
+  for (const ManifestEntry& e : *entries) {
+    if (!e.segments.empty()) out[e.file] = e.segments;
   }
   return out;
 }
@@ -405,8 +473,15 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
   }
   std::ostringstream cache_name;
   cache_name << o.out_dir << "/tokens_loop" << config->train.loop_seconds << ".h5";
-  auto tokens = BuildTokenCorpus(**codec, *corpus, encoder->get(), config->train.loop_seconds,
-                                 cache_name.str(), !o.quiet);
+  TokenCorpusOptions token_options;
+  token_options.loop_seconds = config->train.loop_seconds;
+  token_options.mirror = config->train.mirror;
+  if (config->train.segments) token_options.segments = ManifestSegments(corpus_options.manifest);
+  token_options.features.contact_height = tc.data.contact_height;
+  token_options.features.contact_speed = tc.data.contact_speed;
+  token_options.cache = cache_name.str();
+  token_options.verbose = !o.quiet;
+  auto tokens = BuildTokenCorpus(**codec, *corpus, encoder->get(), token_options);
   if (!tokens.ok()) return tokens.status();
   std::vector<int> train_items, val_items;
   int looped = 0;
@@ -490,11 +565,36 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
   Status started = (*comm)->BroadcastStart(*model->network, adam, &step);
   if (!started.ok()) return started;
   const int rank = (*comm)->rank(), world = (*comm)->world();
+  // Every rank has the same weights after each step, so rank 0 alone keeps their average.
+  WeightAverage average(model->network->named_parameters(), root ? cfg.train.weight_average : 0);
+  // Early stop (train.patience): the best validated masked cross-entropy, its step, and the
+  // validations since; the best weights go to best.h5.
+  const std::string best_path = o.out_dir + "/best.h5";
+  double best_masked = std::numeric_limits<double>::infinity();
+  int64_t best_step = -1;
+  int since_best = 0;
+  if (resumed) {
+    Status s = average.Load(state);
+    if (!s.ok()) return s.WithPrefix(checkpoint_path);
+    const auto kept = state.tensors.find("early_stop");
+    if (kept != state.tensors.end() && kept->second.numel() == 3) {
+      const torch::Tensor k = kept->second.to(torch::kDouble);
+      best_masked = k[0].item<double>();
+      best_step = static_cast<int64_t>(k[1].item<double>());
+      since_best = static_cast<int>(k[2].item<double>());
+    }
+  }
+  int mirrored = 0, segments = 0;
+  for (int i : train_items) {
+    mirrored += tokens->sequences[i].mirrored;
+    segments += tokens->sequences[i].segment;
+  }
   for (const std::string& why : corpus->skipped) log << "skipped " << why << "\n";
   log << "train generator: config " << cfg.name << ", " << model->ParameterCount()
       << " parameters, tokenizer " << tokenizer_path << " (" << vocabulary.tokenizer_hash << "), "
-      << train_items.size() << " training clips (" << looped << " creature loops repeated to "
-      << cfg.train.loop_seconds << " s), " << val_items.size() << " validation clips, "
+      << train_items.size() << " training sequences (" << looped << " creature loops repeated to "
+      << cfg.train.loop_seconds << " s, " << mirrored << " mirrored, " << segments
+      << " caption segments), " << val_items.size() << " validation clips, "
       << tokens->captions.size() << " captions, batch " << cfg.train.batch << ", steps " << step
       << " -> " << last << ", seed " << o.seed << ", threads " << o.threads
       << (resumed ? ", resumed" : "");
@@ -510,17 +610,32 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
     tokenizer::TrainingState s;
     s.step = step;
     adam.Save(&s);
+    average.Save(&s);
+    s.tensors["early_stop"] = torch::tensor(
+        {best_masked, static_cast<double>(best_step), static_cast<double>(since_best)},
+        torch::kDouble);
     Status ok = generator::SaveGeneratorModel(checkpoint_path, *model, &s);
     if (ok.ok() && final_model) {
-      ok = generator::SaveGeneratorModel(model_path, *model, nullptr, o.half_model,
-                                         {{"trained_steps", std::to_string(step)}});
+      if (cfg.train.patience > 0 && best_step >= 0) {
+        // the best validated weights are the run's model
+        auto best = generator::LoadGeneratorModel(best_path);
+        if (!best.ok()) return best.status();
+        ok = generator::SaveGeneratorModel(model_path, **best, nullptr, o.half_model,
+                                           {{"trained_steps", std::to_string(best_step)}});
+      } else {
+        WeightAverage::Swapped averaged = average.SwapIn();
+        std::map<std::string, std::string> attributes = {{"trained_steps", std::to_string(step)}};
+        if (average.enabled()) attributes["weight_average"] = Fmt(cfg.train.weight_average, 6);
+        ok = generator::SaveGeneratorModel(model_path, *model, nullptr, o.half_model, attributes);
+      }
     }
     return ok;
   };
   // Validation: masked / residual / length cross-entropy on fixed held-out batches.
-  auto validate = [&]() {
+  auto validate = [&](double* masked_ce = nullptr) {
     torch::NoGradGuard no_grad;
     model->network->eval();
+    WeightAverage::Swapped averaged = average.SwapIn();  // validate what the run ships
     double v[5] = {0, 0, 0, 0, 0};
     const int rounds = 4;
     for (int k = 0; k < rounds; ++k) {
@@ -535,6 +650,7 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
       v[4] += m.length_ce / rounds;
     }
     model->network->train();
+    if (masked_ce != nullptr) *masked_ce = v[0];
     std::ostringstream line;
     line << "masked " << Fmt(v[0]) << " acc " << Fmt(v[1], 3) << " residual " << Fmt(v[2])
          << " acc " << Fmt(v[3], 3) << " length " << Fmt(v[4]) << " (" << rounds * 64 << " "
@@ -582,6 +698,7 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
     }
     torch::nn::utils::clip_grad_norm_(adam.params(), cfg.train.grad_clip);
     adam.Step(lr, step);
+    average.Update();
     ++step;
     const StepMeans m(r, counts);
     samples_since += cfg.train.batch;
@@ -610,11 +727,32 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
       samples_since = loss_acc = mce = macc = rce = racc = lce = comm_since = 0;
       acc_n = 0;
     }
+    bool stop_early = false;
     if (root && !val_items.empty() && (step % cfg.train.validate_every == 0 || step == last)) {
-      log << "validate step " << step << " " << validate() << "\n" << std::flush;
+      double masked = 0;
+      log << "validate step " << step << " " << validate(&masked) << "\n" << std::flush;
+      if (cfg.train.patience > 0) {
+        if (masked < best_masked) {
+          best_masked = masked;
+          best_step = step;
+          since_best = 0;
+          WeightAverage::Swapped averaged = average.SwapIn();
+          Status s = generator::SaveGeneratorModel(best_path, *model, nullptr, o.half_model,
+                                                   {{"trained_steps", std::to_string(step)}});
+          if (!s.ok()) return s;
+          log << "best so far: step " << step << " -> " << best_path << "\n" << std::flush;
+        } else if (++since_best >= cfg.train.patience) {
+          log << "early stop at step " << step << ": " << since_best
+              << " validations without a better masked cross-entropy than step " << best_step
+              << "'s " << Fmt(best_masked) << "\n" << std::flush;
+          stop_early = true;
+        }
+      }
     }
-    // Rank 0's clock decides for every rank.
-    auto agreed = (*comm)->AgreeOn(static_cast<int>(schedule.AfterStep(step >= last)));
+    // Rank 0's clock (and its early stop) decides for every rank.
+    RunSchedule::Action action = schedule.AfterStep(step >= last);
+    if (stop_early) action = RunSchedule::Action::kStop;
+    auto agreed = (*comm)->AgreeOn(static_cast<int>(action));
     if (!agreed.ok()) return agreed.status().WithPrefix("step " + std::to_string(step));
     const auto decided = static_cast<RunSchedule::Action>(*agreed);
     if (decided == RunSchedule::Action::kCheckpoint) {
@@ -622,13 +760,15 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
       if (!s.ok()) return s;
       if (root) log << "checkpoint step " << step << " -> " << checkpoint_path << "\n" << std::flush;
     } else if (decided == RunSchedule::Action::kStop) {
-      log << "time budget of " << o.max_minutes << " min used at step " << step << "\n";
+      if (!stop_early) log << "time budget of " << o.max_minutes << " min used at step " << step << "\n";
       break;
     }
   }
   Status s = save(true);
   if (!s.ok()) return s;
-  log << "done: step " << step << ", model " << (root ? model_path : "(rank 0 writes it)") << "\n";
+  log << "done: step " << step << ", model " << (root ? model_path : "(rank 0 writes it)");
+  if (root && cfg.train.patience > 0 && best_step >= 0) log << " (the best validated: step " << best_step << ")";
+  log << "\n";
   if (fine_tune_summary) {
     std::ostringstream summary;
     summary << "held-out " << validation_split << " clips: " << val_items.size() << "\n"

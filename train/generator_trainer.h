@@ -13,10 +13,13 @@
 
 #include <torch/torch.h>
 
+#include <map>
 #include <ostream>
 #include <string>
 #include <vector>
 
+#include "skeleton/features.h"
+#include "skeleton/manifest.h"
 #include "skeleton/status.h"
 #include "tokenizer/rig_tensors.h"
 #include "train/corpus.h"
@@ -36,6 +39,8 @@ struct TokenSequence {
   torch::Tensor tokens;         // [T', Q] int64
   std::vector<int> captions;    // rows of TokenCorpus::text
   bool looped = false;          // a creature loop repeated to train.loop_seconds
+  bool mirrored = false;        // the clip mirrored left/right (train.mirror)
+  bool segment = false;         // a caption segment of a clip (train.segments)
 };
 
 struct TokenCorpus {
@@ -46,11 +51,28 @@ struct TokenCorpus {
   torch::Tensor text;           // [captions, 512] sentence embeddings
 };
 
-// Tokens of every clip of `corpus` (read from `cache` when it holds this tokenizer's tokens of
-// the same clips; written there otherwise), with caption embeddings.
+struct TokenCorpusOptions {
+  double loop_seconds = 4.0;  // creature loops repeated to at least this length
+  // Mirrored copies of every "train" clip whose rig has left/right joint names
+  // (skeleton/mirror.h), their captions' sides swapped; `features` gives their contacts.
+  bool mirror = false;
+  FeatureOptions features;
+  // Caption segments by clip file (the manifest's, ManifestSegments): each a sequence of its
+  // own, cut from its clip's tokens (and from its mirrored copy's, sides swapped).
+  std::map<std::string, std::vector<CaptionSegment>> segments;
+  std::string cache;          // HDF5 tokens file; empty: none
+  bool verbose = true;
+};
+
+// Tokens of every clip of `corpus` (read from `options.cache` when it holds this tokenizer's
+// tokens of the same clips; written there otherwise), with caption embeddings.
 Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& corpus,
-                                     text::SentenceEncoder* encoder, double loop_seconds,
-                                     const std::string& cache, bool verbose);
+                                     text::SentenceEncoder* encoder,
+                                     const TokenCorpusOptions& options);
+
+// The caption segments of a manifest's clips by file; none when it has none or cannot be read
+// (LoadCorpus has read it already and reported what is wrong).
+std::map<std::string, std::vector<CaptionSegment>> ManifestSegments(const std::string& manifest);
 
 // True when a creature clip's last frame repeats its first (local rotations within
 // `tolerance` of the 6D features): a loop.

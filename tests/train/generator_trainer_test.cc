@@ -12,6 +12,7 @@
 #include "generator/model.h"
 #include "skeleton/kinematics.h"
 #include "tests/train/train_test_util.h"
+#include "train/generator_probes.h"
 #include "train/motion_codec.h"
 #include "train/motion_generator.h"
 #include "train/trainer.h"
@@ -121,7 +122,7 @@ TEST_F(GeneratorTrainerTest, WritesModelCheckpointTokensAndLog) {
     EXPECT_TRUE(std::filesystem::exists(dir_.File(std::string("run/") + f))) << f;
   }
   EXPECT_NE(log.find("train generator: config tiny"), std::string::npos) << log;
-  EXPECT_NE(log.find("3 training clips"), std::string::npos) << log;
+  EXPECT_NE(log.find("3 training sequences (2 creature loops repeated to 4 s, 0 mirrored, 0 caption segments)"), std::string::npos) << log;
   EXPECT_NE(log.find("validate step 4"), std::string::npos) << log;  // the spider is the test split
   auto m = generator::LoadGeneratorModel(dir_.File("run/model.h5"));
   ASSERT_TRUE(m.ok());
@@ -154,6 +155,136 @@ TEST_F(GeneratorTrainerTest, AResumedRunEqualsAnUninterruptedOne) {
   bool differs = false;
   for (const auto& [name, t] : a) differs = differs || !torch::equal(t, c.at(name));
   EXPECT_TRUE(differs);
+}
+
+// train.mirror and train.segments: every mirrorable training clip also appears mirrored with its
+// captions' sides swapped, and each caption segment is a sequence cut from its clip's tokens.
+TEST_F(GeneratorTrainerTest, MirroredClipsAndCaptionSegmentsJoinTheTokenCorpus) {
+  const std::string data = dir_.File("data");
+  CopyExamples(data, {"human_bandai_walk.bvh", "human_cmu_walk.bvh"});
+  {
+    std::ofstream m(data + "/manifest.jsonl");
+    m << R"({"file": "human_bandai_walk.bvh", "species": "human", "family": "human", "skeleton": "bandai", "captions": ["a person waves the left hand"], "split": "train", "segments": [{"start_s": 0.4, "end_s": 1.6, "captions": ["steps off with the right foot"]}]})" "\n"
+      << R"({"file": "human_cmu_walk.bvh", "species": "human", "family": "human", "skeleton": "cmu", "captions": ["a man walks"], "split": "test"})" "\n";
+  }
+  auto codec = MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
+  ASSERT_TRUE(codec.ok()) << codec.status().message();
+  CorpusOptions co;
+  co.manifest = data + "/manifest.jsonl";
+  co.splits = {"train", "test"};
+  co.verbose = false;
+  auto corpus = LoadCorpus(co, (*codec)->model().config().data, testing_support::Encoder());
+  ASSERT_TRUE(corpus.ok()) << corpus.status().message();
+  TokenCorpusOptions options;
+  options.mirror = true;
+  options.segments = ManifestSegments(co.manifest);
+  options.verbose = false;
+  options.cache = dir_.File("tokens.h5");
+  auto tokens = BuildTokenCorpus(**codec, *corpus, testing_support::Encoder(), options);
+  ASSERT_TRUE(tokens.ok()) << tokens.status().message();
+  // bandai, its segment, cmu (test: not mirrored), mirrored bandai and its segment
+  ASSERT_EQ(tokens->sequences.size(), 5u);
+  const auto caption = [&](const TokenSequence& s) { return tokens->captions[s.captions.at(0)]; };
+  const TokenSequence &whole = tokens->sequences[0], &part = tokens->sequences[1];
+  EXPECT_EQ(whole.file, "human_bandai_walk.bvh");
+  EXPECT_TRUE(part.segment);
+  EXPECT_EQ(caption(part), "steps off with the right foot");
+  // 0.4 s .. 1.6 s at 5 tokens per second: tokens 2 .. 8
+  EXPECT_TRUE(torch::equal(part.tokens, whole.tokens.narrow(0, 2, 6)));
+  EXPECT_EQ(tokens->sequences[2].split, "test");
+  const TokenSequence &mirrored = tokens->sequences[3], &mirrored_part = tokens->sequences[4];
+  EXPECT_TRUE(mirrored.mirrored);
+  EXPECT_EQ(mirrored.file, "human_bandai_walk.bvh (mirrored)");
+  EXPECT_EQ(caption(mirrored), "a person waves the right hand");
+  EXPECT_EQ(caption(mirrored_part), "steps off with the left foot");
+  EXPECT_FALSE(torch::equal(mirrored.tokens, whole.tokens));
+  EXPECT_EQ(mirrored.tokens.sizes(), whole.tokens.sizes());
+  // Built again, from its cache: the same tokens.
+  auto again = BuildTokenCorpus(**codec, *corpus, testing_support::Encoder(), options);
+  ASSERT_TRUE(again.ok()) << again.status().message();
+  ASSERT_EQ(again->sequences.size(), 5u);
+  EXPECT_TRUE(torch::equal(again->sequences[3].tokens, mirrored.tokens));
+  // Without mirroring the cache is of other clips: rebuilt, 3 sequences.
+  options.mirror = false;
+  auto plain = BuildTokenCorpus(**codec, *corpus, testing_support::Encoder(), options);
+  ASSERT_TRUE(plain.ok()) << plain.status().message();
+  EXPECT_EQ(plain->sequences.size(), 3u);
+}
+
+// train.weight_average and train.patience: validation sees the average; the best validated
+// weights are kept in best.h5 and become the run's model; a run stops once validation stops
+// improving.
+TEST_F(GeneratorTrainerTest, WeightAverageAndEarlyStopKeepTheBestValidatedModel) {
+  const std::string config = dir_.File("averaged.yaml");
+  {
+    std::ifstream in(SourceFile("configs/generator/tiny.yaml"));
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string yaml = text.str();
+    const std::string at = "train:\n";
+    yaml.insert(yaml.find(at) + at.size(),
+                "  weight_average: 0.9\n  patience: 2\n  mirror: true\n");
+    std::string v = "validate_every: 10";
+    yaml.replace(yaml.find(v), v.size(), "validate_every: 2");
+    std::ofstream(config) << yaml;
+  }
+  TrainGeneratorOptions o = Options("averaged", 60);
+  o.config = config;
+  const std::string log = Train(o);
+  EXPECT_NE(log.find("best so far: step 2"), std::string::npos) << log;
+  EXPECT_NE(log.find(" mirrored, "), std::string::npos) << log;
+  const size_t done = log.find("(the best validated: step ");
+  ASSERT_NE(done, std::string::npos) << log;
+  const auto best = Weights(dir_.File("averaged/best.h5"));
+  const auto shipped = Weights(dir_.File("averaged/model.h5"));
+  ASSERT_EQ(best.size(), shipped.size());
+  for (const auto& [name, t] : best) EXPECT_TRUE(torch::equal(t, shipped.at(name))) << name;
+  // The raw weights of the checkpoint are not the average the model holds.
+  const auto raw = Weights(dir_.File("averaged/checkpoint.h5"));
+  bool differs = false;
+  for (const auto& [name, t] : raw) differs = differs || !torch::equal(t, shipped.at(name));
+  EXPECT_TRUE(differs);
+  // Two generator files average into one; another network does not mix.
+  auto a = generator::LoadGeneratorModel(dir_.File("averaged/model.h5"));
+  auto b = generator::LoadGeneratorModel(dir_.File("averaged/checkpoint.h5"));
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE(generator::AverageGeneratorParameters({a->get(), b->get()}, **b).ok());
+  const std::string name = raw.begin()->first;
+  EXPECT_TRUE(torch::allclose((*b)->network->named_parameters(true)[name],
+                              (shipped.at(name) + raw.at(name)) / 2, 1e-6, 1e-6));
+  generator::GeneratorConfig wide = (*a)->config();
+  wide.model.width = 64;
+  generator::GeneratorModel other(wide, (*a)->vocabulary(), 0);
+  EXPECT_FALSE(generator::CheckSameGeneratorNetwork(other, **a).ok());
+}
+
+// MotionProbe's turn and root-height measures on a real walk, then on the walk turned through
+// 180 degrees about the rig's up axis over its length and lowered at its end.
+TEST_F(GeneratorTrainerTest, MeasureMotionSeesTurnsAndTheRootGoingDown) {
+  auto codec = MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
+  ASSERT_TRUE(codec.ok()) << codec.status().message();
+  auto clip = (*codec)->PrepareClip(testing_support::ExampleRig("human_bandai_walk.bvh"));
+  ASSERT_TRUE(clip.ok()) << clip.status().message();
+  const PreparedRig& rig = clip->target;
+  const Motion& walk = clip->source_motion;
+  auto base = MeasureMotion(rig, walk);
+  ASSERT_TRUE(base.ok()) << base.status().message();
+  EXPECT_LT(std::abs(base->heading_change), 40);
+  EXPECT_GT(base->root_height_median, 0.8);
+  EXPECT_LT(base->root_height_median, 1.2);
+  EXPECT_GE(base->left_foot_lift, 0);
+  Motion turned = walk;
+  const int T = walk.num_frames;
+  const Eigen::Vector3d up = rig.canonical.up;
+  for (int t = 0; t < T; ++t) {
+    const Eigen::Quaterniond yaw(Eigen::AngleAxisd(M_PI * t / (T - 1), up));
+    turned.rotation(t, 0) = yaw * walk.rotation(t, 0);
+    if (t >= T * 9 / 10) turned.translation(t, 0) -= 0.3 * rig.canonical.height * up;
+  }
+  auto probe = MeasureMotion(rig, turned);
+  ASSERT_TRUE(probe.ok()) << probe.status().message();
+  EXPECT_GT(std::abs(probe->heading_change), 120) << probe->heading_change;
+  EXPECT_LT(probe->root_height_end, base->root_height_end - 0.3);
 }
 
 class GenerateTest : public GeneratorTrainerTest {
