@@ -6,7 +6,7 @@ target_link_libraries(anyrig_cli PUBLIC anyrig_skeleton)
 
 # Subcommands that need LibTorch; they run inside anyrig_torch.so (see app/torch_module.h).
 set(TORCH_COMMAND_SOURCES cmd_text.cc)
-foreach(src cmd_train.cc cmd_codec.cc cmd_eval.cc cmd_bench.cc cmd_generate.cc cmd_eval_generator.cc cmd_eval_rigs.cc)
+foreach(src cmd_train.cc cmd_codec.cc cmd_eval.cc cmd_bench.cc cmd_generate.cc cmd_eval_generator.cc cmd_eval_rigs.cc cmd_eval_prompts.cc)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${src}")
     list(APPEND TORCH_COMMAND_SOURCES ${src})
   endif()

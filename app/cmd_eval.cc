@@ -69,6 +69,7 @@ int RunEval(const std::vector<std::string>& args) {
       "usage: anyrig eval tokenizer [--split test|zeroshot|cross] [options]\n"
       "       anyrig eval generator [options] (kinematic probes and speed; see --help)\n"
       "       anyrig eval rigs LIST.tsv [options] (your own rigs beside baselines; see --help)\n"
+      "       anyrig eval prompts PROMPTS.tsv --human A.bvh --creature B.bvh (plain language)\n"
       "  JR (rad), RT, JP (world path), JPL (facing frame), FS, GP (% of rig height; cm where\n"
       "  the unit is known)\n";
   if (args.size() < 2 || args[1] == "--help" || args[1] == "-h") {
@@ -78,8 +79,9 @@ int RunEval(const std::vector<std::string>& args) {
   }
   if (args[1] == "generator") return anyrig::app::RunEvalGenerator(args);
   if (args[1] == "rigs") return anyrig::app::RunEvalRigs(args);
+  if (args[1] == "prompts") return anyrig::app::RunEvalPrompts(args);
   if (args[1] != "tokenizer") {
-    std::cerr << "anyrig eval: unknown model '" << args[1] << "' (tokenizer, generator or rigs)\n";
+    std::cerr << "anyrig eval: unknown model '" << args[1] << "' (tokenizer, generator, rigs or prompts)\n";
     return kExitUsage;
   }
   auto p = anyrig::app::ParseArgs(args, 2, Options());

@@ -1,5 +1,5 @@
-// `anyrig eval generator` (app/cmd_eval_generator.cc) and `anyrig eval rigs`
-// (app/cmd_eval_rigs.cc), dispatched by `anyrig eval`.
+// `anyrig eval generator` (app/cmd_eval_generator.cc), `anyrig eval rigs` (app/cmd_eval_rigs.cc)
+// and `anyrig eval prompts` (app/cmd_eval_prompts.cc), dispatched by `anyrig eval`.
 #pragma once
 
 #include <string>
@@ -8,4 +8,5 @@
 namespace anyrig::app {
 int RunEvalGenerator(const std::vector<std::string>& args);
 int RunEvalRigs(const std::vector<std::string>& args);
+int RunEvalPrompts(const std::vector<std::string>& args);
 }

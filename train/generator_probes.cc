@@ -30,6 +30,33 @@ std::pair<int, int> HandPair(const Skeleton& s) {
   return {-1, -1};
 }
 
+// The (left, right) side pair whose names say foot, else ankle, else toe; (-1, -1) when none.
+std::pair<int, int> FootPair(const Skeleton& s) {
+  for (const char* word : {"foot", "ankle", "toe"}) {
+    for (const auto& [l, r] : FindSidePairs(s)) {
+      const std::string n = Lower(s.names[l]);
+      if (n.find(word) != std::string::npos && n.find("index") == std::string::npos) return {l, r};
+    }
+  }
+  return {-1, -1};
+}
+
+// The root's heading (yaw of its facing, +Z at rest; positive toward +X) at every frame,
+// unwrapped so that turns add up.
+std::vector<double> Headings(const WorldMotion& w) {
+  std::vector<double> out;
+  for (int t = 0; t < w.num_frames; ++t) {
+    const Eigen::Vector3d f = w.rotation(t, 0) * Eigen::Vector3d::UnitZ();
+    double yaw = std::atan2(f.x(), f.z());
+    if (!out.empty()) {
+      while (yaw - out.back() > M_PI) yaw -= 2 * M_PI;
+      while (yaw - out.back() < -M_PI) yaw += 2 * M_PI;
+    }
+    out.push_back(yaw);
+  }
+  return out;
+}
+
 }  // namespace
 
 Result<MotionProbe> MeasureMotion(const PreparedRig& rig, const Motion& motion) {
@@ -68,6 +95,30 @@ Result<MotionProbe> MeasureMotion(const PreparedRig& rig, const Motion& motion) 
   if (left >= 0) {
     p.left_hand_lift = lift(left);
     p.right_hand_lift = lift(right);
+  }
+  const auto [left_foot, right_foot] = FootPair(s);
+  if (left_foot >= 0) {
+    p.left_foot_lift = lift(left_foot);
+    p.right_foot_lift = lift(right_foot);
+  }
+  const std::vector<double> yaw = Headings(w);
+  const int quarter = std::max(1, T / 4);
+  double first = 0, last = 0;
+  for (int t = 0; t < quarter; ++t) first += yaw[t] / quarter, last += yaw[T - 1 - t] / quarter;
+  p.heading_change = (last - first) * 180 / M_PI;
+  // the root's height above the lowest point of the rest (reference) pose
+  const WorldMotion rest = RestPoseWorld(s);
+  double rest_low = rest.position(0, 0).y();
+  for (const Eigen::Vector3d& q : rest.positions) rest_low = std::min(rest_low, q.y());
+  for (const Eigen::Vector3d& q : rest.end_sites) rest_low = std::min(rest_low, q.y());
+  const double standing = rest.position(0, 0).y() - rest_low;
+  if (standing > 1e-6) {
+    p.root_height_min = *std::min_element(heights.begin(), heights.end()) / standing;
+    p.root_height_median = sorted[T / 2] / standing;
+    const int tenth = std::max(1, T / 10);
+    double end = 0;
+    for (int t = T - tenth; t < T; ++t) end += heights[t] / tenth;
+    p.root_height_end = end / standing;
   }
   double angle = 0;
   int n = 0;

@@ -18,6 +18,14 @@ struct MotionProbe {
   double joint_speed = 0;       // mean angular speed of the local rotations, rad/s
   double forward = 0;           // cosine between the root's travel and the rig's facing (+Z)
   double ground = 0;            // median over frames of the lowest joint's height, heights
+  double left_foot_lift = -1;   // highest minus first height of the left foot / ankle (-1: none)
+  double right_foot_lift = -1;
+  // Signed turn of the root's heading from the first quarter of the clip to the last, degrees;
+  // positive turns left (toward +X when facing +Z with Y up).
+  double heading_change = 0;
+  // The root's height over its height in the rig's standing reference pose: lowest, median and
+  // over the last tenth of the clip.
+  double root_height_min = 1, root_height_median = 1, root_height_end = 1;
 };
 
 // `motion` is on rig.source (as MotionGenerator returns it).
