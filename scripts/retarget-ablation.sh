@@ -2,7 +2,7 @@
 # The measurement behind the retargeting augmentation (train/rig_variants.h): the shipped
 # tokenizer continued for STEPS steps twice, from the same weights with the same seed and
 # data, once with half the sub-batches retargeted onto rig variants
-# (configs/tokenizer/small_variants.yaml) and once without (the same config with
+# (configs/tokenizer/experiments/small_variants.yaml) and once without (the same config with
 # train.retarget_share 0), then both scored by `anyrig eval tokenizer`: the Bandai ds2 test
 # clips with --retarget (20 clips, as scripts/eval-tokenizer.sh) and the CMU cross split.
 # Writes results/retarget-ablation.md.
@@ -17,8 +17,8 @@ source scripts/lib.sh
 A="$(anyrig_program)"
 install_debian_package python3 "to read the reports" python3
 mkdir -p "$OUT"
-sed 's/^  retarget_share: .*/  retarget_share: 0.0/' configs/tokenizer/small_variants.yaml > "$OUT/plain.yaml"
-cp configs/tokenizer/small_variants.yaml "$OUT/variants.yaml"
+sed 's/^  retarget_share: .*/  retarget_share: 0.0/' configs/tokenizer/experiments/small_variants.yaml > "$OUT/plain.yaml"
+cp configs/tokenizer/experiments/small_variants.yaml "$OUT/variants.yaml"
 pids=()
 for arm in ${ARMS:-variants plain}; do
   [ -f "$OUT/$arm/model.h5" ] && continue

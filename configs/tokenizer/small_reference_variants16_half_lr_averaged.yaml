@@ -1,5 +1,5 @@
 # small_reference_variants16_half_lr.yaml with an exponential average of the weights
-# (train.weight_average 0.998), which the run's model file gets. Session 15 shipped the mean of
+# (train.weight_average 0.998), which the run's model file gets. The 2026-12-16 release shipped the mean of
 # the last 6 checkpoints of a run of the half-lr config (about 940 steps); this decay gives an
 # average of about the same mean age, inside the loop (results/weight_average.md). For the next
 # continuation:
