@@ -1,5 +1,5 @@
 # base: the paper's size: 8.23M parameters against its 8.41M (`anyrig model info` prints it;
-# width 232 = 8 heads of 29). Too slow to train on 2 CPU cores in a session; here for
+# width 232 = 8 heads of 29). Too slow to train on 2 CPU cores in a few hours; here for
 # machines with more compute.
 name: base
 model:
