@@ -32,7 +32,7 @@ if(TARGET anyrig_text)
   # -Bsymbolic: the module's own command table, never the program's.
   target_link_libraries(anyrig_torch PRIVATE anyrig_cli anyrig_skeleton -Wl,-Bsymbolic
     -Wl,--no-undefined)
-  foreach(lib anyrig_text anyrig_tokenizer anyrig_generator anyrig_train)
+  foreach(lib anyrig_text anyrig_tokenizer anyrig_generator anyrig_pipeline anyrig_train)
     if(TARGET ${lib})
       target_link_libraries(anyrig_torch PRIVATE ${lib})
     endif()

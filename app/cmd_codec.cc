@@ -13,11 +13,11 @@
 
 #include "app/cli_args.h"
 #include "app/command.h"
+#include "pipeline/motion_codec.h"
+#include "pipeline/tokens_file.h"
 #include "skeleton/bvh.h"
 #include "skeleton/manifest.h"
 #include "text/sentence_encoder.h"
-#include "train/motion_codec.h"
-#include "train/tokens_file.h"
 
 namespace {
 
@@ -25,15 +25,15 @@ using anyrig::Result;
 using anyrig::Status;
 using anyrig::app::OptionSpec;
 using anyrig::app::ParsedArgs;
-using anyrig::train::MotionCodec;
+using anyrig::pipeline::MotionCodec;
 
 constexpr int kExitInput = 1, kExitUsage = 2;
 
 std::vector<OptionSpec> CommonOptions() {
   return {
-      {"--model", "", "MODEL", "tokenizer model (default " + anyrig::train::DefaultTokenizerPath() + ")"},
+      {"--model", "", "MODEL", "tokenizer model (default " + anyrig::pipeline::DefaultTokenizerPath() + ")"},
       {"--threads", "", "T", "LibTorch threads (default 2)"},
-      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::train::DefaultProfilesDir() + ")"},
+      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::pipeline::DefaultProfilesDir() + ")"},
   };
 }
 
@@ -64,7 +64,7 @@ int Open(const ParsedArgs& p, const std::string& who, Session* s) {
     return kExitInput;
   }
   s->encoder = std::move(encoder).value();
-  auto codec = MotionCodec::Load(p.Get("--model", anyrig::train::DefaultTokenizerPath()),
+  auto codec = MotionCodec::Load(p.Get("--model", anyrig::pipeline::DefaultTokenizerPath()),
                                  s->encoder.get(), p.Get("--profiles"));
   if (!codec.ok()) {
     std::cerr << who << ": " << codec.status().message() << "\n";
@@ -115,11 +115,11 @@ const char kTokenizeUsage[] =
     "       anyrig tokenize --manifest M [--split S] -o CORPUS.h5 [--resume] [options]\n"
     "  6 layers of motion tokens per clip: HDF5 group clips/<file> with `tokens` int32 [T', 6]\n";
 
-anyrig::train::TokenClip MakeTokenClip(const MotionCodec& codec,
-                                       const anyrig::train::PreparedClip& clip,
-                                       const torch::Tensor& tokens, const std::string& source) {
-  anyrig::train::TokenClip c;
-  c.name = anyrig::train::TokenGroupName(source);
+anyrig::pipeline::TokenClip MakeTokenClip(const MotionCodec& codec,
+                                          const anyrig::pipeline::PreparedClip& clip,
+                                          const torch::Tensor& tokens, const std::string& source) {
+  anyrig::pipeline::TokenClip c;
+  c.name = anyrig::pipeline::TokenGroupName(source);
   c.source = source;
   c.fps = clip.source_fps;
   c.frames = clip.source_motion.num_frames;
@@ -129,8 +129,8 @@ anyrig::train::TokenClip MakeTokenClip(const MotionCodec& codec,
   return c;
 }
 
-anyrig::train::TokensFile EmptyTokensFile(const MotionCodec& codec) {
-  anyrig::train::TokensFile f;
+anyrig::pipeline::TokensFile EmptyTokensFile(const MotionCodec& codec) {
+  anyrig::pipeline::TokensFile f;
   const auto& cfg = codec.model().config();
   f.model_hash = codec.model_hash();
   f.layers = cfg.bottleneck.layers;
@@ -173,7 +173,7 @@ int RunTokenize(const std::vector<std::string>& args) {
   }
   Session s;
   if (const int e = Open(p, "anyrig tokenize", &s)) return e;
-  anyrig::train::TokensFile file = EmptyTokensFile(*s.codec);
+  anyrig::pipeline::TokensFile file = EmptyTokensFile(*s.codec);
   if (!manifest) {
     auto clip = s.codec->PrepareClip(p.positional[0]);
     if (!clip.ok()) {
@@ -188,7 +188,7 @@ int RunTokenize(const std::vector<std::string>& args) {
     // Named by the file's name, not its path on this machine.
     file.clips.push_back(MakeTokenClip(*s.codec, *clip, *tokens,
                                        std::filesystem::path(p.positional[0]).filename().string()));
-    const Status w = anyrig::train::WriteTokensFile(out, file);
+    const Status w = anyrig::pipeline::WriteTokensFile(out, file);
     if (!w.ok()) {
       std::cerr << "anyrig tokenize: " << w.message() << "\n";
       return kExitInput;
@@ -221,7 +221,7 @@ int RunTokenize(const std::vector<std::string>& args) {
   }
   std::map<std::string, bool> done;
   if (p.Has("--resume") && access(partial.c_str(), R_OK) == 0) {
-    auto previous = anyrig::train::ReadTokensFile(partial);
+    auto previous = anyrig::pipeline::ReadTokensFile(partial);
     if (!previous.ok()) {
       std::cerr << "anyrig tokenize: --resume: " << previous.status().message() << "\n";
       return kExitInput;
@@ -249,7 +249,8 @@ int RunTokenize(const std::vector<std::string>& args) {
       std::cerr << "\nanyrig tokenize: " << tokens.status().message() << "\n";
       return kExitInput;
     }
-    anyrig::train::TokenClip c = MakeTokenClip(*s.codec, *clip, *tokens, ClipName(manifest_path, e.file));
+    anyrig::pipeline::TokenClip c =
+        MakeTokenClip(*s.codec, *clip, *tokens, ClipName(manifest_path, e.file));
     c.captions = e.captions;
     file.clips.push_back(std::move(c));
     const int width = 30, filled = static_cast<int>(width * index / selected.size());
@@ -258,13 +259,13 @@ int RunTokenize(const std::vector<std::string>& args) {
               << std::string(10, ' ') << std::flush;
     const auto now = std::chrono::steady_clock::now();
     if (std::chrono::duration<double>(now - last_save).count() >= save_every) {
-      const Status w = anyrig::train::WriteTokensFile(partial, file);
+      const Status w = anyrig::pipeline::WriteTokensFile(partial, file);
       if (!w.ok()) std::cerr << "\nanyrig tokenize: progress not saved: " << w.message() << "\n";
       last_save = now;
     }
   }
   std::cerr << "\n";
-  const Status w = anyrig::train::WriteTokensFile(out, file);
+  const Status w = anyrig::pipeline::WriteTokensFile(out, file);
   if (!w.ok()) {
     std::cerr << "anyrig tokenize: " << w.message() << "\n";
     return kExitInput;
@@ -292,7 +293,7 @@ int RunDetokenize(const std::vector<std::string>& args) {
     std::cerr << "anyrig detokenize: needs TOKENS.h5, --rig and -o\n" << kDetokenizeUsage;
     return kExitUsage;
   }
-  auto file = anyrig::train::ReadTokensFile(p.positional[0]);
+  auto file = anyrig::pipeline::ReadTokensFile(p.positional[0]);
   if (!file.ok()) {
     std::cerr << "anyrig detokenize: " << file.status().message() << "\n";
     return kExitInput;
@@ -301,7 +302,7 @@ int RunDetokenize(const std::vector<std::string>& args) {
     std::cerr << "anyrig detokenize: " << p.positional[0] << ": no clip in the file\n";
     return kExitInput;
   }
-  const anyrig::train::TokenClip* clip = nullptr;
+  const anyrig::pipeline::TokenClip* clip = nullptr;
   if (p.Has("--clip")) {
     for (const auto& c : file->clips) {
       const std::string want = p.Get("--clip");

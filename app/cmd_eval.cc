@@ -12,11 +12,12 @@
 #include "app/cli_args.h"
 #include "app/command.h"
 #include "app/eval_generator.h"
+#include "pipeline/motion_codec.h"
 #include "skeleton/file_io.h"
 #include "skeleton/manifest.h"
 #include "text/sentence_encoder.h"
+#include "train/corpus.h"
 #include "train/evaluation.h"
-#include "train/motion_codec.h"
 
 namespace {
 
@@ -54,7 +55,7 @@ const std::vector<OptionSpec>& Options() {
   static const std::vector<OptionSpec> specs = {
       {"--split", "", "S", "manifest split: test, zeroshot or cross (default test)"},
       {"--manifest", "", "FILE", "manifest (default " + anyrig::train::DefaultManifest() + ")"},
-      {"--model", "", "MODEL", "tokenizer model (default " + anyrig::train::DefaultTokenizerPath() + ")"},
+      {"--model", "", "MODEL", "tokenizer model (default " + anyrig::pipeline::DefaultTokenizerPath() + ")"},
       {"--max-clips", "", "N", "evaluate at most N clips, evenly spread over the split (default all)"},
       {"--retarget", "", "", "also the retargeting error on bone-length and inserted/renamed variants"},
       {"--source", "", "S", "only clips of this manifest source (e.g. bandai-ds1)"},
@@ -128,8 +129,8 @@ int RunEval(const std::vector<std::string>& args) {
     std::cerr << "anyrig eval tokenizer: " << encoder.status().message() << "\n";
     return kExitInput;
   }
-  const std::string model_path = p->Get("--model", anyrig::train::DefaultTokenizerPath());
-  auto codec = anyrig::train::MotionCodec::Load(model_path, encoder->get());
+  const std::string model_path = p->Get("--model", anyrig::pipeline::DefaultTokenizerPath());
+  auto codec = anyrig::pipeline::MotionCodec::Load(model_path, encoder->get());
   if (!codec.ok()) {
     std::cerr << "anyrig eval tokenizer: " << codec.status().message() << "\n";
     return kExitInput;

@@ -13,13 +13,13 @@
 #include "app/cli_args.h"
 #include "app/eval_generator.h"
 #include "generator/sampling.h"
+#include "pipeline/motion_codec.h"
+#include "pipeline/motion_generator.h"
 #include "skeleton/bvh.h"
 #include "skeleton/file_io.h"
 #include "text/sentence_encoder.h"
 #include "train/generator_probes.h"
 #include "train/generator_trainer.h"
-#include "train/motion_codec.h"
-#include "train/motion_generator.h"
 #include "train/text_motion_evaluator.h"
 
 namespace anyrig::app {
@@ -57,7 +57,7 @@ struct Probes {
 // The metrics table: real test motion, the generator (over `repeats` seeds, 95% interval)
 // and the retrieval baseline (the training clip of the nearest caption), scored by an
 // evaluator trained here on the training clips.
-Status Metrics(const train::MotionCodec& codec, const train::MotionGenerator& gen,
+Status Metrics(const pipeline::MotionCodec& codec, const pipeline::MotionGenerator& gen,
                text::SentenceEncoder* encoder, const std::string& cache, int repeats, int steps,
                std::ostream& md) {
   train::CorpusOptions co;
@@ -182,7 +182,7 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
   const char who[] = "anyrig eval generator";
   const std::vector<OptionSpec> specs = {
       {"--model", "", "MODEL", "generator (default " + generator::DefaultGeneratorPath() + ")"},
-      {"--tokenizer", "", "MODEL", "its tokenizer (default " + train::DefaultTokenizerPath() + ")"},
+      {"--tokenizer", "", "MODEL", "its tokenizer (default " + pipeline::DefaultTokenizerPath() + ")"},
       {"--seeds", "", "N", "samples per prompt (default 8)"},
       {"--seconds", "", "S", "length of each probe clip (default 4)"},
       {"--threads", "", "T", "LibTorch threads (default 2)"},
@@ -219,14 +219,14 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
     std::cerr << who << ": sentence encoder: " << encoder.status().message() << "\n";
     return kExitInput;
   }
-  auto codec = train::MotionCodec::Load(p->Get("--tokenizer", train::DefaultTokenizerPath()),
-                                        encoder->get());
+  auto codec = pipeline::MotionCodec::Load(p->Get("--tokenizer", pipeline::DefaultTokenizerPath()),
+                                           encoder->get());
   if (!codec.ok()) {
     std::cerr << who << ": " << codec.status().message() << "\n";
     return kExitInput;
   }
-  auto gen = train::MotionGenerator::Load(p->Get("--model", generator::DefaultGeneratorPath()),
-                                          codec->get(), encoder->get());
+  auto gen = pipeline::MotionGenerator::Load(p->Get("--model", generator::DefaultGeneratorPath()),
+                                             codec->get(), encoder->get());
   if (!gen.ok()) {
     std::cerr << who << ": " << gen.status().message() << "\n";
     return kExitInput;
@@ -243,7 +243,7 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
       {"fox", source + "/examples/rigs/fox_walk.bvh"},
       {"wolf", p->Get("--wolf", shared_data + "/quaternius/Wolf__Walk.bvh")},
   };
-  std::map<std::string, train::PreparedRig> rigs;
+  std::map<std::string, pipeline::PreparedRig> rigs;
   std::map<std::string, Motion> real;
   for (const RigFile& r : rig_files) {
     auto bvh = ReadBvhFile(r.path);
@@ -280,7 +280,7 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
   for (const Prompt& pr : prompts) {
     Probes& out = probes[pr.file];
     for (int s = 0; s < seeds; ++s) {
-      train::GenerateRequest req;
+      pipeline::GenerateRequest req;
       req.text = pr.text;
       req.seconds = seconds;
       req.seed = static_cast<uint64_t>(s);
@@ -377,7 +377,7 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
     std::vector<double> e, s, d, w, t;
     for (int k = 0; k < 5; ++k) {
       const auto t0 = Clock::now();
-      train::GenerateRequest req;
+      pipeline::GenerateRequest req;
       req.text = "a person walks forward and waves, take " + std::to_string(k) + " of " +
                  F(clip, 0) + " s";  // a new text each time: really embedded
       req.seconds = clip;

@@ -12,11 +12,11 @@
 
 #include "app/cli_args.h"
 #include "app/eval_generator.h"
+#include "pipeline/motion_codec.h"
+#include "pipeline/motion_generator.h"
 #include "skeleton/file_io.h"
 #include "text/sentence_encoder.h"
 #include "train/generator_probes.h"
-#include "train/motion_codec.h"
-#include "train/motion_generator.h"
 #include "train/prompt_benchmark.h"
 
 namespace anyrig::app {
@@ -61,7 +61,7 @@ int RunEvalPrompts(const std::vector<std::string>& args) {
       {"--seeds", "", "N", "seeds per prompt and rig (default 2)"},
       {"--seconds", "", "S", "clip length (default: the generator's estimate, at least 3 s)"},
       {"-o", "-o", "FILE", "also write the report (Markdown) to FILE"},
-      {"--tokenizer", "", "MODEL", "tokenizer (default " + train::DefaultTokenizerPath() + ")"},
+      {"--tokenizer", "", "MODEL", "tokenizer (default " + pipeline::DefaultTokenizerPath() + ")"},
       {"--generator", "", "MODEL", "generator (default " + generator::DefaultGeneratorPath() + ")"},
       {"--threads", "", "T", "LibTorch threads (default 2)"},
   };
@@ -98,19 +98,19 @@ int RunEvalPrompts(const std::vector<std::string>& args) {
     std::cerr << "anyrig eval prompts: " << encoder.status().message() << "\n";
     return kExitInput;
   }
-  auto codec = train::MotionCodec::Load(p->Get("--tokenizer", train::DefaultTokenizerPath()), encoder->get());
+  auto codec = pipeline::MotionCodec::Load(p->Get("--tokenizer", pipeline::DefaultTokenizerPath()), encoder->get());
   if (!codec.ok()) {
     std::cerr << "anyrig eval prompts: " << codec.status().message() << "\n";
     return kExitInput;
   }
-  auto gen = train::MotionGenerator::Load(p->Get("--generator", generator::DefaultGeneratorPath()),
-                                          codec->get(), encoder->get());
+  auto gen = pipeline::MotionGenerator::Load(p->Get("--generator", generator::DefaultGeneratorPath()),
+                                             codec->get(), encoder->get());
   if (!gen.ok()) {
     std::cerr << "anyrig eval prompts: " << gen.status().message() << "\n";
     return kExitInput;
   }
   // The rigs, each prepared once.
-  std::map<std::string, train::PreparedRig> rigs;
+  std::map<std::string, pipeline::PreparedRig> rigs;
   std::map<std::string, std::string> kind_of;
   std::vector<std::string> rig_order;
   for (const auto& [kind, files] : rig_files) {
@@ -134,7 +134,7 @@ int RunEvalPrompts(const std::vector<std::string>& args) {
     for (const std::string& name : rig_order) {
       if (kind_of[name] != pc.rig_kind) continue;
       for (int seed = 0; seed < seeds; ++seed) {
-        train::GenerateRequest request;
+        pipeline::GenerateRequest request;
         request.text = pc.prompt;
         request.seed = static_cast<uint64_t>(seed);
         request.seconds = seconds;

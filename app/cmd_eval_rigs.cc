@@ -16,13 +16,13 @@
 
 #include "app/cli_args.h"
 #include "app/eval_generator.h"
+#include "pipeline/motion_codec.h"
+#include "pipeline/motion_generator.h"
 #include "skeleton/bvh.h"
 #include "skeleton/file_io.h"
 #include "skeleton/kinematics.h"
 #include "text/sentence_encoder.h"
 #include "train/evaluation.h"
-#include "train/motion_codec.h"
-#include "train/motion_generator.h"
 
 namespace anyrig::app {
 namespace {
@@ -95,7 +95,7 @@ std::vector<std::vector<double>> Heights(const Skeleton& s, const Motion& m, con
 
 // Mean over frames and both sides of (shoulder - hand) height, in rig heights; NaN without
 // hands.
-double ArmHang(const Entry& e, const train::PreparedRig& rig, const Motion& m) {
+double ArmHang(const Entry& e, const pipeline::PreparedRig& rig, const Motion& m) {
   std::vector<int> joints;
   for (int k = 0; k < 2; ++k) {
     const int h = rig.source.Find(e.hands[k]), s = rig.source.Find(e.shoulders[k]);
@@ -114,7 +114,7 @@ double ArmHang(const Entry& e, const train::PreparedRig& rig, const Motion& m) {
 
 // Largest distance of the lowest joint or End Site from the rig's ground over the frames, in
 // rig heights: a body that floats or sinks shows here.
-double GroundGap(const train::PreparedRig& rig, const Motion& m) {
+double GroundGap(const pipeline::PreparedRig& rig, const Motion& m) {
   const WorldMotion w = ForwardKinematics(rig.source, m);
   double worst = 0;
   for (int t = 0; t < w.num_frames; ++t) {
@@ -139,7 +139,7 @@ int RunEvalRigs(const std::vector<std::string>& args) {
       "  file's own clip\n";
   const std::vector<OptionSpec> specs = {
       {"-o", "-o", "FILE", "also write the table (Markdown) to FILE"},
-      {"--tokenizer", "", "MODEL", "tokenizer (default " + train::DefaultTokenizerPath() + ")"},
+      {"--tokenizer", "", "MODEL", "tokenizer (default " + pipeline::DefaultTokenizerPath() + ")"},
       {"--generator", "", "MODEL", "generator (default " + generator::DefaultGeneratorPath() + ")"},
       {"--seconds", "", "S", "length of the generated walk (default 4)"},
       {"--bvh-dir", "", "DIR", "also write each file's reconstruction and generated walk there"},
@@ -169,13 +169,13 @@ int RunEvalRigs(const std::vector<std::string>& args) {
     std::cerr << "anyrig eval rigs: " << encoder.status().message() << "\n";
     return kExitInput;
   }
-  auto codec = train::MotionCodec::Load(p->Get("--tokenizer", train::DefaultTokenizerPath()), encoder->get());
+  auto codec = pipeline::MotionCodec::Load(p->Get("--tokenizer", pipeline::DefaultTokenizerPath()), encoder->get());
   if (!codec.ok()) {
     std::cerr << "anyrig eval rigs: " << codec.status().message() << "\n";
     return kExitInput;
   }
-  auto gen = train::MotionGenerator::Load(p->Get("--generator", generator::DefaultGeneratorPath()),
-                                          codec->get(), encoder->get());
+  auto gen = pipeline::MotionGenerator::Load(p->Get("--generator", generator::DefaultGeneratorPath()),
+                                             codec->get(), encoder->get());
   if (!gen.ok()) std::cerr << "anyrig eval rigs: no generated walks: " << gen.status().message() << "\n";
 
   std::ostringstream table;
@@ -194,7 +194,7 @@ int RunEvalRigs(const std::vector<std::string>& args) {
       table << "| " << name << " | " << e.kind << " | error: " << clip.status().message() << " ||||||||||||\n";
       continue;
     }
-    const train::PreparedRig& rig = clip->target;
+    const pipeline::PreparedRig& rig = clip->target;
     const Skeleton& s = rig.source;
     const Motion& truth = clip->source_motion;
     const double h = rig.canonical.height;
@@ -218,7 +218,7 @@ int RunEvalRigs(const std::vector<std::string>& args) {
     double hang = NAN, gap = NAN;
     const double clip_hang = ArmHang(e, rig, truth), clip_gap = GroundGap(rig, truth);
     if (gen.ok()) {
-      train::GenerateRequest request;
+      pipeline::GenerateRequest request;
       request.text = e.prompt;
       request.seconds = seconds;
       request.seed = 1;

@@ -9,10 +9,10 @@
 
 #include "app/cli_args.h"
 #include "app/command.h"
+#include "pipeline/motion_codec.h"
+#include "pipeline/motion_generator.h"
 #include "skeleton/bvh.h"
 #include "text/sentence_encoder.h"
-#include "train/motion_codec.h"
-#include "train/motion_generator.h"
 
 namespace {
 
@@ -43,9 +43,9 @@ std::vector<OptionSpec> Options() {
       {"--steps", "", "K", "decoding steps of the masked transformer (default: the model's)"},
       {"--temperature", "", "T", "sampling temperature (default: the model's)"},
       {"--model", "", "MODEL", "generator (default " + anyrig::generator::DefaultGeneratorPath() + ")"},
-      {"--tokenizer", "", "MODEL", "its tokenizer (default " + anyrig::train::DefaultTokenizerPath() + ")"},
+      {"--tokenizer", "", "MODEL", "its tokenizer (default " + anyrig::pipeline::DefaultTokenizerPath() + ")"},
       {"--threads", "", "T", "LibTorch threads (default 2)"},
-      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::train::DefaultProfilesDir() + ")"},
+      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::pipeline::DefaultProfilesDir() + ")"},
   };
 }
 
@@ -64,11 +64,11 @@ std::string Trim(const std::string& s) {
 // Checks what can be checked before any model is loaded: text, seconds, rig readable.
 Status CheckPrompt(const Prompt& p) {
   if (Trim(p.text).empty()) return Status::Error(p.where + ": the text is empty");
-  if (p.text.size() > anyrig::train::kMaxTextLength) {
+  if (p.text.size() > anyrig::pipeline::kMaxTextLength) {
     return Status::Error(p.where + ": the text has " + std::to_string(p.text.size()) +
-                         " characters; at most " + std::to_string(anyrig::train::kMaxTextLength));
+                         " characters; at most " + std::to_string(anyrig::pipeline::kMaxTextLength));
   }
-  if (p.seconds < 0 || p.seconds > anyrig::train::kMaxGenerateSeconds) {
+  if (p.seconds < 0 || p.seconds > anyrig::pipeline::kMaxGenerateSeconds) {
     return Status::Error(p.where + ": seconds must be in (0, 60]");
   }
   if (p.rig.empty()) return Status::Error(p.where + ": no rig");
@@ -87,7 +87,7 @@ Result<std::vector<Prompt>> ReadPrompts(const std::string& path) {
   while (std::getline(in, line)) {
     ++n;
     const std::string where = path + ":" + std::to_string(n);
-    if (line.size() > 10 * anyrig::train::kMaxTextLength) {
+    if (line.size() > 10 * anyrig::pipeline::kMaxTextLength) {
       return Status::Error(where + ": line of " + std::to_string(line.size()) + " bytes");
     }
     const std::string t = Trim(line);
@@ -169,7 +169,7 @@ int RunGenerate(const std::vector<std::string>& args) {
     }
     prompts.push_back(one);
   }
-  anyrig::train::GenerateRequest base;
+  anyrig::pipeline::GenerateRequest base;
   double value = 0;
   if (p.Has("--seed")) {
     if (!ParseNumber(p.Get("--seed"), &value) || value < 0 || value != std::floor(value)) {
@@ -213,13 +213,14 @@ int RunGenerate(const std::vector<std::string>& args) {
     std::cerr << who << ": sentence encoder: " << encoder.status().message() << "\n";
     return kExitInput;
   }
-  auto codec = anyrig::train::MotionCodec::Load(
-      p.Get("--tokenizer", anyrig::train::DefaultTokenizerPath()), encoder->get(), p.Get("--profiles"));
+  auto codec = anyrig::pipeline::MotionCodec::Load(
+      p.Get("--tokenizer", anyrig::pipeline::DefaultTokenizerPath()), encoder->get(),
+      p.Get("--profiles"));
   if (!codec.ok()) {
     std::cerr << who << ": " << codec.status().message() << "\n";
     return kExitInput;
   }
-  auto generator = anyrig::train::MotionGenerator::Load(
+  auto generator = anyrig::pipeline::MotionGenerator::Load(
       p.Get("--model", anyrig::generator::DefaultGeneratorPath()), codec->get(), encoder->get());
   if (!generator.ok()) {
     std::cerr << who << ": " << generator.status().message() << "\n";
@@ -234,13 +235,13 @@ int RunGenerate(const std::vector<std::string>& args) {
       continue;
     }
     auto rig = (*codec)->PrepareRig(bvh->skeleton, bvh->motion, prompt.rig,
-                                    anyrig::train::DescriptionOverridesFor(prompt.rig));
+                                    anyrig::pipeline::DescriptionOverridesFor(prompt.rig));
     if (!rig.ok()) {
       std::cerr << who << ": " << prompt.where << ": " << rig.status().message() << "\n";
       ++failures;
       continue;
     }
-    anyrig::train::GenerateRequest request = base;
+    anyrig::pipeline::GenerateRequest request = base;
     request.text = prompt.text;
     request.seconds = prompt.seconds;
     request.fps = bvh->motion.fps > 0 ? bvh->motion.fps : 30;

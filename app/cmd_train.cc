@@ -14,6 +14,7 @@
 #include "app/cli_args.h"
 #include "app/command.h"
 #include "generator/model.h"
+#include "pipeline/motion_codec.h"
 #include "skeleton/escape.h"
 #include "text/sentence_encoder.h"
 #include "tokenizer/config.h"
@@ -23,7 +24,6 @@
 #include "train/corpus.h"
 #include "train/fine_tune.h"
 #include "train/generator_trainer.h"
-#include "train/motion_codec.h"
 #include "train/trainer.h"
 #include "train/weight_average.h"
 
@@ -64,7 +64,7 @@ std::vector<OptionSpec> RunOptionSpecs(Model model, Run run) {
                      "(captions.jsonl or CLIP.txt for captions) or a manifest.jsonl (required)"});
     specs.push_back({"--from", "", "MODEL", std::string("the model to tune (default ") +
                      (gen ? anyrig::generator::DefaultGeneratorPath()
-                          : anyrig::train::DefaultTokenizerPath()) + ")"});
+                          : anyrig::pipeline::DefaultTokenizerPath()) + ")"});
     specs.push_back({"--config", "", "YAML", "training settings (default: the model's own)"});
     specs.push_back({"--freeze", "", "PARTS", std::string("comma-separated parts to keep as they are: ") +
                      (gen ? "masked_transformer, residual_transformer, rig_encoder, text_projection, length_estimator"
@@ -85,7 +85,7 @@ std::vector<OptionSpec> RunOptionSpecs(Model model, Run run) {
   }
   if (gen) {
     specs.push_back({"--tokenizer", "", "MODEL", "the tokenizer whose tokens it learns (default " +
-                     anyrig::train::DefaultTokenizerPath() + ")"});
+                     anyrig::pipeline::DefaultTokenizerPath() + ")"});
     specs.push_back({"--new-tokenizer", "", "", std::string("the ") + (tune ? "--from" : "--init-from") +
                      " generator learnt another tokenizer's tokens (an earlier version of "
                      "--tokenizer, same layers and codes): continue it on the new ones"});
@@ -99,7 +99,7 @@ std::vector<OptionSpec> RunOptionSpecs(Model model, Run run) {
       {"--resume", "", "", "continue from DIR/checkpoint.h5 (bit-for-bit)"},
       {"--threads", "", "T", "LibTorch threads (default 2)"},
       {"--cache", "", "FILE", "feature cache (default DIR/corpus.h5)"},
-      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::train::DefaultProfilesDir() + ")"},
+      {"--profiles", "", "DIR", "rig profiles (default " + anyrig::pipeline::DefaultProfilesDir() + ")"},
       {"--max-minutes", "", "M", "stop with a checkpoint and model after M minutes"},
       {"--validation-split", "", "S", "manifest split to validate on (default test; 'none')"},
       {"--half", "", "", "write model.h5 with float16 weights"},
@@ -153,7 +153,7 @@ bool ParseRunOptions(const ParsedArgs& p, const std::string& who, Model model, R
     }
     o->init_from = p.Get("--from", model == Model::kGenerator
                                        ? anyrig::generator::DefaultGeneratorPath()
-                                       : anyrig::train::DefaultTokenizerPath());
+                                       : anyrig::pipeline::DefaultTokenizerPath());
     o->lr = 1e-4;
     if (!ParsePositive(p, who, "--lr", &o->lr)) return false;
     o->warmup_steps = static_cast<int>(warmup);

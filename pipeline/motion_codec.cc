@@ -1,4 +1,4 @@
-#include "train/motion_codec.h"
+#include "pipeline/motion_codec.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +10,7 @@
 #include "skeleton/resample.h"
 #include "text/sentence_encoder.h"
 
-namespace anyrig::train {
+namespace anyrig::pipeline {
 
 using torch::indexing::Slice;
 
@@ -80,7 +80,7 @@ Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Moti
   out.source = skeleton;
   out.canonical = std::move(canonical).value();
   out.ground_level = EstimateGroundLevel(out.canonical, motion);
-  auto rig = train::PrepareRig(out.canonical, name, "", encoder_, descriptions_yaml);
+  auto rig = pipeline::PrepareRig(out.canonical, name, "", encoder_, descriptions_yaml);
   if (!rig.ok()) return rig.status();
   out.rig = std::move(rig).value();
   auto tensors = MakeRigTensors(out.rig, model_->stats(), model_->config().model.text_dim);
@@ -136,7 +136,7 @@ Result<PreparedClip> MotionCodec::PrepareClip(const Skeleton& skeleton, const Mo
   t.source = skeleton;
   t.canonical = clip.features.rig;
   t.ground_level = clip.features.ground_level;
-  auto rig = train::PrepareRig(t.canonical, name, "", encoder_, descriptions_yaml);
+  auto rig = pipeline::PrepareRig(t.canonical, name, "", encoder_, descriptions_yaml);
   if (!rig.ok()) return rig.status();
   t.rig = std::move(rig).value();
   auto tensors = MakeRigTensors(t.rig, model_->stats(), model_->config().model.text_dim);
@@ -418,4 +418,4 @@ Result<Motion> MotionCodec::Detokenize(const torch::Tensor& tokens, const Prepar
   return ToMotion(o, target, fps, {}, frames);
 }
 
-}  // namespace anyrig::train
+}  // namespace anyrig::pipeline

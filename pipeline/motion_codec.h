@@ -17,17 +17,17 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/network_rig.h"
 #include "skeleton/canonical.h"
 #include "skeleton/feature_path.h"
 #include "skeleton/status.h"
 #include "tokenizer/model.h"
-#include "train/corpus.h"
 
 namespace anyrig::text {
 class SentenceEncoder;
 }
 
-namespace anyrig::train {
+namespace anyrig::pipeline {
 
 // $ANYRIG_TOKENIZER if set, else <source>/models/tokenizer.h5.
 std::string DefaultTokenizerPath();
@@ -45,7 +45,7 @@ struct PreparedRig {
   Skeleton source;         // as read
   CanonicalRig canonical;
   double ground_level = 0;  // source units along the rig's up axis
-  CorpusRig rig;
+  NetworkRig rig;
   tokenizer::RigTensors tensors;
   std::string hash;        // of the canonical rig (token files record it)
 };
@@ -79,7 +79,7 @@ class MotionCodec {
 
   // Reads a BVH file. PrepareRig accepts a rig without motion; PrepareClip needs at least
   // two frames. Errors name the file. Joint-description overrides beside a file are applied
-  // (DescriptionOverridesFor in train/corpus.h).
+  // (DescriptionOverridesFor in pipeline/network_rig.h).
   Result<PreparedRig> PrepareRig(const std::string& bvh_path) const;
   Result<PreparedRig> PrepareRig(const Skeleton& skeleton, const Motion& motion,
                                  const std::string& name,
@@ -152,4 +152,4 @@ class MotionCodec {
   std::string model_hash_;
 };
 
-}  // namespace anyrig::train
+}  // namespace anyrig::pipeline

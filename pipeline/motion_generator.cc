@@ -1,4 +1,4 @@
-#include "train/motion_generator.h"
+#include "pipeline/motion_generator.h"
 
 #include <chrono>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include "skeleton/resample.h"
 #include "text/sentence_encoder.h"
 
-namespace anyrig::train {
+namespace anyrig::pipeline {
 namespace {
 using Clock = std::chrono::steady_clock;
 double Since(Clock::time_point t) {
@@ -88,4 +88,4 @@ Result<GeneratedMotion> MotionGenerator::Generate(const GenerateRequest& r,
   return out;
 }
 
-}  // namespace anyrig::train
+}  // namespace anyrig::pipeline

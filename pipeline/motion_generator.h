@@ -14,15 +14,15 @@
 
 #include "generator/model.h"
 #include "generator/sampling.h"
+#include "pipeline/motion_codec.h"
 #include "skeleton/skeleton.h"
 #include "skeleton/status.h"
-#include "train/motion_codec.h"
 
 namespace anyrig::text {
 class SentenceEncoder;
 }
 
-namespace anyrig::train {
+namespace anyrig::pipeline {
 
 constexpr double kMaxGenerateSeconds = 60;
 constexpr size_t kMaxTextLength = 1000;  // characters
@@ -63,4 +63,4 @@ class MotionGenerator {
   text::SentenceEncoder* encoder_;
 };
 
-}  // namespace anyrig::train
+}  // namespace anyrig::pipeline

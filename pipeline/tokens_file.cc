@@ -1,4 +1,4 @@
-#include "train/tokens_file.h"
+#include "pipeline/tokens_file.h"
 
 #include <cmath>
 #include <sstream>
@@ -6,7 +6,7 @@
 #include "skeleton/escape.h"
 #include "tokenizer/hdf5_io.h"
 
-namespace anyrig::train {
+namespace anyrig::pipeline {
 
 std::string TokenGroupName(const std::string& source) {
   std::string n = source;
@@ -140,4 +140,4 @@ Result<TokensFile> ReadTokensFile(const std::string& path) {
   return file;
 }
 
-}  // namespace anyrig::train
+}  // namespace anyrig::pipeline

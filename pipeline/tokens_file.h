@@ -10,7 +10,7 @@
 
 #include "skeleton/status.h"
 
-namespace anyrig::train {
+namespace anyrig::pipeline {
 
 constexpr int kTokensFormatVersion = 1;
 
@@ -40,4 +40,4 @@ Status WriteTokensFile(const std::string& path, const TokensFile& file);
 // errors name the file and the clip.
 Result<TokensFile> ReadTokensFile(const std::string& path);
 
-}  // namespace anyrig::train
+}  // namespace anyrig::pipeline

@@ -2,7 +2,8 @@
 file(GLOB TRAIN_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
 add_library(anyrig_train STATIC ${TRAIN_SOURCES})
 target_include_directories(anyrig_train PUBLIC "${CMAKE_SOURCE_DIR}")
-target_link_libraries(anyrig_train PUBLIC anyrig_generator anyrig_tokenizer anyrig_text anyrig_skeleton torch hdf5::hdf5)
+target_link_libraries(anyrig_train PUBLIC anyrig_pipeline anyrig_generator anyrig_tokenizer
+                      anyrig_text anyrig_skeleton torch hdf5::hdf5)
 # c10d's Gloo backend (Debian's LibTorch is built with it; libgloo-dev brings its headers).
 find_library(GLOO_LIBRARY gloo REQUIRED)
 set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/distributed.cc" PROPERTIES

@@ -4,20 +4,16 @@
 #include <sys/stat.h>
 
 #include <algorithm>
-#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <sstream>
 
 #include "skeleton/bvh.h"
-#include "skeleton/describer.h"
 #include "skeleton/feature_path.h"
-#include "skeleton/kinematics.h"
 #include "skeleton/mirror.h"
 #include "skeleton/resample.h"
 #include "skeleton/root_travel.h"
-#include "text/sentence_encoder.h"
 #include "tokenizer/hdf5_io.h"
 
 namespace anyrig::train {
@@ -37,24 +33,6 @@ std::vector<std::string> Split(const std::string& s) {
   std::istringstream in(s);
   while (std::getline(in, cur)) out.push_back(cur);
   return out;
-}
-
-std::string RigKey(const Skeleton& s) {
-  std::ostringstream out;
-  for (int j = 0; j < s.num_joints(); ++j) {
-    out << s.names[j] << ':' << s.parents[j];
-    if (j > 0) {
-      for (int a = 0; a < 3; ++a) out << ',' << std::lround(s.offsets[j][a] * 1000.0);
-    }
-    out << ';';
-  }
-  const std::string text = out.str();
-  return tokenizer::HexDigest(text.data(), text.size());
-}
-
-std::string Dirname(const std::string& path) {
-  const size_t slash = path.rfind('/');
-  return slash == std::string::npos ? "." : path.substr(0, slash);
 }
 
 // Size and modification time (ns): a clip edited in place invalidates the cache.
@@ -126,7 +104,7 @@ std::string CacheKey(const std::vector<Selected>& clips, const tokenizer::DataCo
   for (const Selected& c : clips) {
     out << c.file << '|' << c.split << '|' << c.species << '|' << c.family << '|' << c.skeleton
         << '|' << FileStamp(c.path) << '|' << Join(c.captions);
-    const std::string overrides = DescriptionOverridesFor(c.path);
+    const std::string overrides = pipeline::DescriptionOverridesFor(c.path);
     if (!overrides.empty()) out << '|' << overrides << '@' << FileStamp(overrides);
     out << "\n";
   }
@@ -275,7 +253,6 @@ Result<Corpus> ReadCache(const std::string& path, const std::string& key) {
 
 }  // namespace
 
-std::string DefaultProfilesDir() { return std::string(ANYRIG_SOURCE_DIR) + "/configs/rigs"; }
 std::string DefaultManifest() { return std::string(ANYRIG_SHARED_DIR) + "/data/manifest.jsonl"; }
 
 namespace {
@@ -303,7 +280,8 @@ Result<std::map<std::string, RigProfile>> PooledStandingProfiles(
     Pool& pool = it->second;
     if (added) {
       pool.skeleton = bvh->skeleton;
-      pool.profile = StandingIntake(ChooseRigProfile(profiles, bvh->skeleton, c.skeleton));
+      pool.profile =
+          StandingIntake(pipeline::ChooseRigProfile(profiles, bvh->skeleton, c.skeleton));
       pool.motion.fps = fps;
       pool.motion.num_joints = bvh->skeleton.num_joints();
     } else if (bvh->skeleton.names != pool.skeleton.names) {
@@ -336,71 +314,6 @@ Result<std::map<std::string, RigProfile>> PooledStandingProfiles(
 
 }  // namespace
 
-RigProfile ChooseRigProfile(const std::vector<RigProfile>& profiles, const Skeleton& skeleton,
-                            const std::string& name) {
-  if (!name.empty()) {
-    const RigProfile* p = FindRigProfileByName(profiles, name);
-    if (p != nullptr && p->Matches(skeleton)) return *p;
-  }
-  const RigProfile* p = FindRigProfile(profiles, skeleton);
-  return p != nullptr ? *p : DefaultRigProfile();
-}
-
-std::string DescriptionOverridesFor(const std::string& bvh_path) {
-  struct stat st;
-  const bool bvh = bvh_path.size() > 4 && bvh_path.substr(bvh_path.size() - 4) == ".bvh";
-  const std::string beside = (bvh ? bvh_path.substr(0, bvh_path.size() - 4) : bvh_path) + ".joints.yaml";
-  if (stat(beside.c_str(), &st) == 0) return beside;
-  const std::string folder = Dirname(bvh_path) + "/joints.yaml";
-  if (stat(folder.c_str(), &st) == 0) return folder;
-  return "";
-}
-
-Result<CorpusRig> PrepareRig(const CanonicalRig& canonical, const std::string& name,
-                             const std::string& family, text::SentenceEncoder* encoder,
-                             const std::string& descriptions_yaml) {
-  CorpusRig rig;
-  rig.skeleton = canonical.skeleton;
-  rig.key = RigKey(rig.skeleton);
-  rig.name = name;
-  rig.family = family;
-  rig.height = canonical.height;
-  rig.cm_per_unit = canonical.cm_per_unit;
-  const int J = rig.skeleton.num_joints();
-  rig.animated.assign(J, false);
-  for (int j = 1; j < J; ++j) rig.animated[j] = rig.skeleton.HasPositionChannels(j);
-  const WorldMotion rest = RestPoseWorld(rig.skeleton);
-  auto descriptions = DescribeJoints(rig.skeleton, rest.positions, rest.end_sites);
-  if (!descriptions.ok()) return descriptions.status().WithPrefix(name + ": joint descriptions");
-  if (!descriptions_yaml.empty()) {
-    auto overrides = ReadDescriptionOverridesFile(descriptions_yaml);
-    if (!overrides.ok()) return overrides.status();
-    Status s = ApplyDescriptionOverrides(*overrides, rig.skeleton, &*descriptions);
-    if (!s.ok()) return s;
-  }
-  for (const JointDescription& d : *descriptions) rig.descriptions.push_back(d.text);
-  if (encoder == nullptr) return Status::Error("no sentence encoder for the joint descriptions");
-  auto text = encoder->Embed(rig.descriptions);
-  if (!text.ok()) return text.status().WithPrefix(name + ": embedding joint descriptions");
-  rig.text = std::move(text).value();
-  return rig;
-}
-
-Result<tokenizer::RigTensors> MakeRigTensors(const CorpusRig& rig, const FeatureStats& stats,
-                                             int text_dim) {
-  const StaticFeatures s = ComputeStaticFeatures(rig.skeleton);
-  auto input = NormalizedStaticInput(stats, s);
-  if (!input.ok()) return input.status();
-  std::vector<double> offsets;
-  for (const Eigen::Vector3d& o : rig.skeleton.offsets) offsets.insert(offsets.end(), {o.x(), o.y(), o.z()});
-  if (rig.text.size() != static_cast<size_t>(rig.skeleton.num_joints()) * text_dim) {
-    return Status::Error(rig.name + ": joint embeddings of size " + std::to_string(rig.text.size()) +
-                         ", expected " + std::to_string(rig.skeleton.num_joints() * text_dim));
-  }
-  return tokenizer::MakeRigTensors(rig.skeleton.parents, offsets, rig.animated, s.edge_source,
-                                   s.edge_target, s.edge_features, *input, rig.text, text_dim);
-}
-
 Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataConfig& data,
                           text::SentenceEncoder* encoder) {
   auto selected = SelectClips(options);
@@ -419,7 +332,7 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
       return cached;
     }
   }
-  auto profiles = LoadRigProfiles(options.profiles_dir.empty() ? DefaultProfilesDir()
+  auto profiles = LoadRigProfiles(options.profiles_dir.empty() ? pipeline::DefaultProfilesDir()
                                                                : options.profiles_dir);
   if (!profiles.ok()) return profiles.status();
   const bool standing = data.reference == "standing";
@@ -453,7 +366,7 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
                                " frames at the model fps, under data.min_frames");
       continue;
     }
-    RigProfile profile = ChooseRigProfile(*profiles, bvh->skeleton, c.skeleton);
+    RigProfile profile = pipeline::ChooseRigProfile(*profiles, bvh->skeleton, c.skeleton);
     if (standing) {
       auto it = pooled.find(c.skeleton);
       profile = it != pooled.end() && it->second.reference_pose.rotations_deg.size() ==
@@ -471,12 +384,12 @@ Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataCon
       if (!s.ok()) return s.WithPrefix(c.path);
       ++corpus.travelled;
     }
-    const std::string rkey = RigKey(clip->rig.skeleton);
+    const std::string rkey = pipeline::RigKey(clip->rig.skeleton);
     auto found = rig_index.find(rkey);
     int ri;
     if (found == rig_index.end()) {
-      auto rig = PrepareRig(clip->rig, c.skeleton.empty() ? profile.name : c.skeleton, c.family,
-                            encoder, DescriptionOverridesFor(c.path));
+      auto rig = pipeline::PrepareRig(clip->rig, c.skeleton.empty() ? profile.name : c.skeleton,
+                                      c.family, encoder, pipeline::DescriptionOverridesFor(c.path));
       if (!rig.ok()) return rig.status();
       rig->species = c.species;
       ri = static_cast<int>(corpus.rigs.size());

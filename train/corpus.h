@@ -1,24 +1,22 @@
 // Training data (DESIGN.md section 8): clips of a manifest (or a folder of BVH files) brought
 // to canonical form at the model's fps, their F_m as float tensors, grouped by rig, with each
 // rig's static features and joint-description embeddings; an HDF5 cache so a run starts in
-// seconds; and the rig preparation that the CLI shares for a user's own BVH file.
+// seconds. Each rig is prepared as inference prepares a user's own BVH file
+// (pipeline/network_rig.h).
 #pragma once
 
 #include <torch/torch.h>
 
 #include <memory>
-#include <optional>
 #include <string>
 #include <vector>
 
-#include "skeleton/canonical.h"
+#include "pipeline/network_rig.h"
 #include "skeleton/feature_stats.h"
 #include "skeleton/features.h"
 #include "skeleton/manifest.h"
-#include "skeleton/rig_profile.h"
 #include "skeleton/status.h"
 #include "tokenizer/config.h"
-#include "tokenizer/rig_tensors.h"
 
 namespace anyrig::text {
 class SentenceEncoder;
@@ -26,19 +24,8 @@ class SentenceEncoder;
 
 namespace anyrig::train {
 
-// One canonical rig: what the network needs besides the motion.
-struct CorpusRig {
-  std::string key;       // digest of names, parents and offsets (clips of one rig share it)
-  std::string name;      // manifest skeleton or profile name
-  std::string species, family;
-  Skeleton skeleton;     // canonical (height 1, Y up, facing +Z, reference pose = rest)
-  std::vector<bool> animated;  // [J] t carried (union over the rig's clips)
-  std::vector<std::string> descriptions;  // [J] describer sentences
-  std::vector<float> text;                // [J * 512] their embeddings (X_t)
-  double height = 1;                      // source units
-  std::optional<double> cm_per_unit;
-  bool human() const { return family == "human"; }
-};
+// A rig of the corpus is a rig as the network takes it (pipeline/network_rig.h).
+using CorpusRig = pipeline::NetworkRig;
 
 struct CorpusClip {
   std::string file;  // as in the manifest (relative to its folder) or the path
@@ -74,21 +61,6 @@ struct CorpusOptions {
 Result<Corpus> LoadCorpus(const CorpusOptions& options, const tokenizer::DataConfig& data,
                           text::SentenceEncoder* encoder);
 
-// A canonical rig ready for the network, from a canonical rig of skeleton/canonical.h. The
-// joint descriptions are the describer's, with the overrides of `descriptions_yaml` (a file
-// `anyrig bvh describe -o` wrote and the user edited) when it is not empty.
-Result<CorpusRig> PrepareRig(const CanonicalRig& rig, const std::string& name,
-                             const std::string& family, text::SentenceEncoder* encoder,
-                             const std::string& descriptions_yaml = "");
-
-// The joint-description overrides of a BVH file: CLIP.joints.yaml beside it, else
-// joints.yaml in its folder, else "" (none).
-std::string DescriptionOverridesFor(const std::string& bvh_path);
-
-// Static tensors of `rig` for the network, normalised with `stats`.
-Result<tokenizer::RigTensors> MakeRigTensors(const CorpusRig& rig, const FeatureStats& stats,
-                                             int text_dim);
-
 // Raw F_m frames [T, J, 26] on `rig` -> the motion they describe (frame 0 at the origin).
 Result<Motion> FeaturesToMotion(const CorpusRig& rig, const torch::Tensor& frames, double fps);
 
@@ -101,12 +73,7 @@ Result<torch::Tensor> MirroredFeatures(const CorpusRig& rig, const std::vector<i
 // Feature statistics of the clips in `clip_indices` (and their rigs).
 Result<FeatureStats> ComputeCorpusStats(const Corpus& corpus, const std::vector<int>& clip_indices);
 
-// Rig profile for a skeleton: by `name` when given and found, else by structure, else default.
-RigProfile ChooseRigProfile(const std::vector<RigProfile>& profiles, const Skeleton& skeleton,
-                            const std::string& name = "");
-
-// <source>/configs/rigs, <source>/../shared/data/manifest.jsonl
-std::string DefaultProfilesDir();
+// <source>/../shared/data/manifest.jsonl
 std::string DefaultManifest();
 
 }  // namespace anyrig::train

@@ -72,7 +72,7 @@ ClipMetrics CompareCanonical(const Skeleton& s, const Motion& truth, const Motio
 }
 
 namespace {
-std::vector<double> ContactOf(const PreparedClip& clip) {
+std::vector<double> ContactOf(const pipeline::PreparedClip& clip) {
   const DynamicFeatures& f = clip.features.features;
   std::vector<double> c(static_cast<size_t>(f.num_frames) * f.num_joints);
   for (int t = 0; t < f.num_frames; ++t) {
@@ -80,13 +80,14 @@ std::vector<double> ContactOf(const PreparedClip& clip) {
   }
   return c;
 }
-double HeightCm(const PreparedClip& clip) {
+double HeightCm(const pipeline::PreparedClip& clip) {
   return clip.target.canonical.cm_per_unit ? clip.target.canonical.height * *clip.target.canonical.cm_per_unit
                                            : -1.0;
 }
 }  // namespace
 
-ClipMetrics EvaluateReconstruction(const MotionCodec& codec, const PreparedClip& clip) {
+ClipMetrics EvaluateReconstruction(const pipeline::MotionCodec& codec,
+                                   const pipeline::PreparedClip& clip) {
   const torch::Tensor out = codec.ReconstructFeatures(clip, clip.target).to(torch::kDouble).contiguous();
   OutputFeatures o;
   o.Reset(static_cast<int>(out.size(0)), static_cast<int>(out.size(1)), kOutputFeatureDim,
@@ -98,7 +99,7 @@ ClipMetrics EvaluateReconstruction(const MotionCodec& codec, const PreparedClip&
                           ContactOf(clip), HeightCm(clip));
 }
 
-ClipMetrics EvaluateRestPoseBaseline(const PreparedClip& clip) {
+ClipMetrics EvaluateRestPoseBaseline(const pipeline::PreparedClip& clip) {
   const Skeleton& s = clip.target.canonical.skeleton;
   Motion rest = clip.features.canonical;
   for (int t = 0; t < rest.num_frames; ++t) {

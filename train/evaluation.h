@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/motion_codec.h"
 #include "skeleton/skeleton.h"
 #include "skeleton/status.h"
-#include "train/motion_codec.h"
 
 namespace anyrig::train {
 
@@ -28,10 +28,11 @@ struct ClipMetrics {
 };
 
 // Reconstruction of one prepared clip compared with its canonical ground truth.
-ClipMetrics EvaluateReconstruction(const MotionCodec& codec, const PreparedClip& clip);
+ClipMetrics EvaluateReconstruction(const pipeline::MotionCodec& codec,
+                                   const pipeline::PreparedClip& clip);
 // The same metrics for the rest-pose baseline: every joint at its reference pose, the root
 // on the true trajectory (what a model that learned nothing but the root would score).
-ClipMetrics EvaluateRestPoseBaseline(const PreparedClip& clip);
+ClipMetrics EvaluateRestPoseBaseline(const pipeline::PreparedClip& clip);
 // Metrics between two canonical motions of one canonical rig.
 ClipMetrics CompareCanonical(const Skeleton& canonical, const Motion& truth, const Motion& test,
                              const std::vector<double>& contact,  // [T*J] of the truth

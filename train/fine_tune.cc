@@ -6,8 +6,8 @@
 #include <map>
 #include <sstream>
 
+#include "pipeline/motion_codec.h"
 #include "train/evaluation.h"
-#include "train/motion_codec.h"
 
 namespace anyrig::train {
 namespace {
@@ -138,7 +138,7 @@ Result<HeldOutScore> ScoreTokenizer(const std::string& model_path,
                                     const std::vector<std::string>& bvh_paths,
                                     text::SentenceEncoder* encoder,
                                     const std::string& profiles_dir) {
-  auto codec = MotionCodec::Load(model_path, encoder, profiles_dir);
+  auto codec = pipeline::MotionCodec::Load(model_path, encoder, profiles_dir);
   if (!codec.ok()) return codec.status();
   HeldOutScore score;
   for (const std::string& path : bvh_paths) {

@@ -59,7 +59,7 @@ std::vector<double> Headings(const WorldMotion& w) {
 
 }  // namespace
 
-Result<MotionProbe> MeasureMotion(const PreparedRig& rig, const Motion& motion) {
+Result<MotionProbe> MeasureMotion(const pipeline::PreparedRig& rig, const Motion& motion) {
   if (motion.num_frames < 2) return Status::Error(rig.name + ": fewer than 2 frames to measure");
   if (motion.num_joints != rig.source.num_joints()) {
     return Status::Error(rig.name + ": the motion does not fit the rig");

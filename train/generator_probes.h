@@ -4,9 +4,9 @@
 // canonical form, so every rig is in heights and seconds.
 #pragma once
 
+#include "pipeline/motion_codec.h"
 #include "skeleton/skeleton.h"
 #include "skeleton/status.h"
-#include "train/motion_codec.h"
 
 namespace anyrig::train {
 
@@ -29,6 +29,6 @@ struct MotionProbe {
 };
 
 // `motion` is on rig.source (as MotionGenerator returns it).
-Result<MotionProbe> MeasureMotion(const PreparedRig& rig, const Motion& motion);
+Result<MotionProbe> MeasureMotion(const pipeline::PreparedRig& rig, const Motion& motion);
 
 }  // namespace anyrig::train

@@ -14,6 +14,8 @@
 
 #include "generator/model.h"
 #include "generator/sampling.h"
+#include "pipeline/motion_codec.h"
+#include "pipeline/tokens_file.h"
 #include "skeleton/features.h"
 #include "skeleton/manifest.h"
 #include "skeleton/mirror.h"
@@ -21,11 +23,9 @@
 #include "tokenizer/hdf5_io.h"
 #include "train/adam.h"
 #include "train/run_schedule.h"
-#include "train/motion_codec.h"
 #include "train/distributed.h"
 #include "train/fine_tune.h"
 #include "train/sampler.h"
-#include "train/tokens_file.h"
 #include "train/weight_average.h"
 
 namespace anyrig::train {
@@ -259,13 +259,13 @@ torch::Tensor RepeatLoop(const torch::Tensor& features, int frames) {
   return torch::cat(parts);
 }
 
-Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& corpus,
+Result<TokenCorpus> BuildTokenCorpus(const pipeline::MotionCodec& codec, const Corpus& corpus,
                                      text::SentenceEncoder* encoder,
                                      const TokenCorpusOptions& options) {
   const tokenizer::TokenizerConfig& tc = codec.model().config();
   TokenCorpus out;
   for (const CorpusRig& rig : corpus.rigs) {
-    auto t = MakeRigTensors(rig, codec.model().stats(), tc.model.text_dim);
+    auto t = pipeline::MakeRigTensors(rig, codec.model().stats(), tc.model.text_dim);
     if (!t.ok()) return t.status();
     out.rigs.push_back(std::move(t).value());
     out.rig_names.push_back(rig.name);
@@ -302,7 +302,7 @@ Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& cor
   bool cached = false;
   struct stat st;
   if (!options.cache.empty() && stat(options.cache.c_str(), &st) == 0) {
-    auto file = ReadTokensFile(options.cache);
+    auto file = pipeline::ReadTokensFile(options.cache);
     if (file.ok() && file->model_hash == codec.model_hash() && file->clips.size() == items.size()) {
       cached = true;
       for (size_t i = 0; i < items.size() && cached; ++i) {
@@ -312,7 +312,7 @@ Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& cor
     }
   }
   if (!cached) {
-    TokensFile file;
+    pipeline::TokensFile file;
     file.model_hash = codec.model_hash();
     file.layers = tc.bottleneck.layers;
     file.codebook_size = tc.bottleneck.codebook_size;
@@ -332,9 +332,9 @@ Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& cor
       auto t = codec.TokenizeFeatures(f, out.rigs[c.rig]);
       if (!t.ok()) return t.status().WithPrefix(c.file);
       tokens[i] = t->to(torch::kLong);
-      TokenClip tc_clip;
+      pipeline::TokenClip tc_clip;
       tc_clip.source = source_of(items[i]);
-      tc_clip.name = TokenGroupName(tc_clip.source);
+      tc_clip.name = pipeline::TokenGroupName(tc_clip.source);
       tc_clip.fps = c.source_fps;
       tc_clip.frames = c.frames();
       tc_clip.model_frames = f.size(0);
@@ -347,7 +347,7 @@ Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& cor
     }
     if (options.verbose) std::cerr << "\n";
     if (!options.cache.empty()) {
-      Status s = WriteTokensFile(options.cache, file);
+      Status s = pipeline::WriteTokensFile(options.cache, file);
       if (!s.ok()) std::cerr << "token corpus: cache not written: " << s.message() << "\n";
     }
   }
@@ -452,8 +452,9 @@ Status TrainGenerator(const TrainGeneratorOptions& o, std::ostream& log) {
   const std::string model_path = o.out_dir + "/model.h5";
   auto encoder = text::SentenceEncoder::Load(text::DefaultWeightsPath());
   if (!encoder.ok()) return encoder.status().WithPrefix("sentence encoder");
-  const std::string tokenizer_path = o.tokenizer.empty() ? DefaultTokenizerPath() : o.tokenizer;
-  auto codec = MotionCodec::Load(tokenizer_path, encoder->get(), o.corpus.profiles_dir);
+  const std::string tokenizer_path =
+      o.tokenizer.empty() ? pipeline::DefaultTokenizerPath() : o.tokenizer;
+  auto codec = pipeline::MotionCodec::Load(tokenizer_path, encoder->get(), o.corpus.profiles_dir);
   if (!codec.ok()) return codec.status();
   const tokenizer::TokenizerConfig& tc = (*codec)->model().config();
   if (tc.bottleneck.kind != "rvq") return Status::Error(tokenizer_path + ": not an RVQ tokenizer");

@@ -28,10 +28,11 @@
 namespace anyrig::text {
 class SentenceEncoder;
 }
+namespace anyrig::pipeline {
+class MotionCodec;
+}
 
 namespace anyrig::train {
-
-class MotionCodec;
 
 struct TokenSequence {
   std::string file, species, family, split;
@@ -66,7 +67,7 @@ struct TokenCorpusOptions {
 
 // Tokens of every clip of `corpus` (read from `options.cache` when it holds this tokenizer's
 // tokens of the same clips; written there otherwise), with caption embeddings.
-Result<TokenCorpus> BuildTokenCorpus(const MotionCodec& codec, const Corpus& corpus,
+Result<TokenCorpus> BuildTokenCorpus(const pipeline::MotionCodec& codec, const Corpus& corpus,
                                      text::SentenceEncoder* encoder,
                                      const TokenCorpusOptions& options);
 

@@ -91,7 +91,7 @@ Status DescribeVariant(VariantRig* v, const FeatureStats& stats, int text_dim,
   auto text = embeddings->Of(rig.descriptions);
   if (!text.ok()) return text.status().WithPrefix(rig.name);
   rig.text = std::move(text).value();
-  auto tensors = MakeRigTensors(rig, stats, text_dim);
+  auto tensors = pipeline::MakeRigTensors(rig, stats, text_dim);
   if (!tensors.ok()) return tensors.status();
   v->tensors = std::move(tensors).value();
   return Status::Ok();

@@ -13,7 +13,8 @@ namespace anyrig::train {
 
 namespace F = torch::nn::functional;
 
-TextMotionEvaluator::TextMotionEvaluator(const MotionCodec& codec, const EvaluatorOptions& o)
+TextMotionEvaluator::TextMotionEvaluator(const pipeline::MotionCodec& codec,
+                                         const EvaluatorOptions& o)
     : codec_(codec), options_(o) {
   torch::manual_seed(o.seed);
   const int latent = codec.model().config().bottleneck.latent_dim;
@@ -58,7 +59,7 @@ torch::Tensor TextMotionEvaluator::EmbedText(const torch::Tensor& text) {
 }
 
 std::unique_ptr<TextMotionEvaluator> TextMotionEvaluator::Train(const TokenCorpus& corpus,
-                                                                const MotionCodec& codec,
+                                                                const pipeline::MotionCodec& codec,
                                                                 const EvaluatorOptions& o,
                                                                 std::ostream& log) {
   std::unique_ptr<TextMotionEvaluator> e(new TextMotionEvaluator(codec, o));

@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "generator/network.h"
+#include "pipeline/motion_codec.h"
 #include "train/generator_trainer.h"
-#include "train/motion_codec.h"
 
 namespace anyrig::train {
 
@@ -34,7 +34,7 @@ class TextMotionEvaluator {
  public:
   // Trains on the sequences of `corpus` whose split is "train" and that have captions.
   static std::unique_ptr<TextMotionEvaluator> Train(const TokenCorpus& corpus,
-                                                    const MotionCodec& codec,
+                                                    const pipeline::MotionCodec& codec,
                                                     const EvaluatorOptions& options,
                                                     std::ostream& log);
   // Unit-length embeddings [N, embedding] of token sequences ([T', Q] each) and of sentence
@@ -43,9 +43,9 @@ class TextMotionEvaluator {
   torch::Tensor EmbedText(const torch::Tensor& text);
 
  private:
-  TextMotionEvaluator(const MotionCodec& codec, const EvaluatorOptions& options);
+  TextMotionEvaluator(const pipeline::MotionCodec& codec, const EvaluatorOptions& options);
   torch::Tensor Latents(const std::vector<torch::Tensor>& tokens, torch::Tensor* pad);
-  const MotionCodec& codec_;
+  const pipeline::MotionCodec& codec_;
   EvaluatorOptions options_;
   torch::nn::Sequential motion_in_{nullptr}, text_net_{nullptr};
   generator::TransformerStack motion_stack_{nullptr};

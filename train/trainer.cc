@@ -360,7 +360,7 @@ Status TrainTokenizer(const TrainTokenizerOptions& o, std::ostream& log) {
   }
   std::vector<tokenizer::RigTensors> rigs;
   for (const CorpusRig& rig : corpus->rigs) {
-    auto t = MakeRigTensors(rig, model->stats(), cfg.model.text_dim);
+    auto t = pipeline::MakeRigTensors(rig, model->stats(), cfg.model.text_dim);
     if (!t.ok()) return t.status();
     rigs.push_back(std::move(t).value());
   }

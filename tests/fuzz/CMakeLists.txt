@@ -13,8 +13,8 @@ target_sources(config_fuzz PRIVATE "${CMAKE_SOURCE_DIR}/tokenizer/config.cc"
 if(ANYRIG_WITH_TORCH)
   add_executable(model_fuzz model_fuzz.cc)
   target_link_libraries(model_fuzz PRIVATE anyrig_generator anyrig_tokenizer)
-  # the tokens file's reader alone, without the training library around it
-  add_executable(tokens_fuzz tokens_fuzz.cc "${CMAKE_SOURCE_DIR}/train/tokens_file.cc")
+  # the tokens file's reader alone, without the rest of the inference library around it
+  add_executable(tokens_fuzz tokens_fuzz.cc "${CMAKE_SOURCE_DIR}/pipeline/tokens_file.cc")
   target_include_directories(tokens_fuzz PRIVATE "${CMAKE_SOURCE_DIR}")
   target_link_libraries(tokens_fuzz PRIVATE anyrig_tokenizer)
   foreach(target model_fuzz tokens_fuzz)

@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <string>
 
+#include "pipeline/tokens_file.h"
 #include "tests/fuzz/fuzz_file.h"
-#include "train/tokens_file.h"
 
 namespace {
 
@@ -19,7 +19,7 @@ namespace {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const anyrig::fuzz::InputFile input(data, size, ".h5");
   if (!input.ok()) return 0;
-  auto file = anyrig::train::ReadTokensFile(input.path());
+  auto file = anyrig::pipeline::ReadTokensFile(input.path());
   if (!file.ok()) return 0;
   for (const auto& clip : file->clips) {
     if (clip.tokens.dim() != 2 || clip.tokens.size(1) != file->layers ||
@@ -32,8 +32,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
   }
   const std::string again = input.path() + ".again.h5";
-  if (auto s = anyrig::train::WriteTokensFile(again, *file); !s.ok()) Fail("write:", s.message());
-  if (auto r = anyrig::train::ReadTokensFile(again); !r.ok()) Fail("read back:", r.status().message());
+  if (auto s = anyrig::pipeline::WriteTokensFile(again, *file); !s.ok()) Fail("write:", s.message());
+  if (auto r = anyrig::pipeline::ReadTokensFile(again); !r.ok()) Fail("read back:", r.status().message());
   std::remove(again.c_str());
   return 0;
 }

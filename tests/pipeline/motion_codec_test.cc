@@ -2,53 +2,26 @@
 // codebooks initialised from its latents, saved and loaded like a real model): token shapes
 // for long and short clips, tokens owned by the right window, window blending, decoding onto
 // other rigs, the motions it writes, and its errors.
-#include "train/motion_codec.h"
+#include "pipeline/motion_codec.h"
 
-#include <ATen/CPUGeneratorImpl.h>
 #include <gtest/gtest.h>
 
+#include "pipeline/tokens_file.h"
 #include "skeleton/bvh.h"
 #include "skeleton/resample.h"
 #include "tests/train/train_test_util.h"
-#include "train/sampler.h"
-#include "train/tokens_file.h"
 
-namespace anyrig::train {
+namespace anyrig::pipeline {
 namespace {
 
 using testing_support::Encoder;
-using testing_support::ExampleCorpus;
 using testing_support::ExampleRig;
-using testing_support::ExampleStats;
+using testing_support::MakeModelFile;
 using testing_support::ScopedTempDir;
 using testing_support::TinyConfig;
 
 bool Contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
-}
-
-// A fresh tiny model whose codebooks were initialised from latents of the example corpus, so
-// that its tokens vary, saved to `path`.
-void MakeModelFile(const tokenizer::TokenizerConfig& config, const std::string& path,
-                   uint64_t seed = 0) {
-  tokenizer::TokenizerModel model(config, ExampleStats(), seed);
-  if (config.bottleneck.kind == "rvq") {
-    torch::NoGradGuard no_grad;
-    const Corpus& corpus = ExampleCorpus();
-    WindowSampler sampler(corpus, testing_support::AllClips(corpus), config.data,
-                          config.bottleneck.downsample);
-    std::vector<torch::Tensor> latents;
-    for (const SubBatch& sb : sampler.Fixed(10)) {
-      const auto rig = testing_support::CorpusRigTensors(corpus, sb.rig, model.stats());
-      const auto z = model.network->Encode(model.NormalizeInput(sb.features, rig), rig).latent;
-      latents.push_back(z.reshape({-1, z.size(2)}));
-    }
-    auto q = model.network->quantizer();
-    auto r = q->forward(torch::cat(latents), config.bottleneck.layers, true);
-    q->ApplyUpdate(r.statistics, at::make_generator<at::CPUGeneratorImpl>(seed));
-  }
-  const Status s = tokenizer::SaveTokenizerModel(path, model);
-  ASSERT_TRUE(s.ok()) << s.message();
 }
 
 std::unique_ptr<MotionCodec> LoadCodec(const std::string& path) {
@@ -563,4 +536,4 @@ TEST_F(MotionCodecTest, DISABLED_TokensOfMisalignedWindowsMatchTheirFrames) {
 }
 
 }  // namespace
-}  // namespace anyrig::train
+}  // namespace anyrig::pipeline

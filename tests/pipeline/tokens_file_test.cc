@@ -1,6 +1,6 @@
 // Token files: every field round trips, nested source paths stay one group, and reading is
 // strict about format, version, widths, types and attributes, naming the file and the clip.
-#include "train/tokens_file.h"
+#include "pipeline/tokens_file.h"
 
 #include <gtest/gtest.h>
 
@@ -12,7 +12,7 @@
 #include "tests/tokenizer/tokenizer_test_util.h"
 #include "tokenizer/hdf5_io.h"
 
-namespace anyrig::train {
+namespace anyrig::pipeline {
 namespace {
 
 using testing_support::ScopedTempDir;
@@ -279,4 +279,4 @@ TEST_F(TokensFileLayoutTest, NotATokensFileAtAll) {
 }
 
 }  // namespace
-}  // namespace anyrig::train
+}  // namespace anyrig::pipeline

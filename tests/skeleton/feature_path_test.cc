@@ -23,7 +23,8 @@ const std::vector<RigProfile>& Profiles() {
 }
 
 // The profile named like the manifest's skeleton where it accepts the rig (CMU's two namings
-// have a profile each), else the best match, else the default; as train/corpus.h chooses.
+// have a profile each), else the best match, else the default; as pipeline::ChooseRigProfile
+// chooses.
 RigProfile ProfileFor(const Skeleton& skeleton, const std::string& name = "") {
   const RigProfile* p = name.empty() ? nullptr : FindRigProfileByName(Profiles(), name);
   if (p != nullptr && !p->Matches(skeleton)) p = nullptr;

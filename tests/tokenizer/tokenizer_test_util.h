@@ -175,7 +175,7 @@ inline FeatureClip ExampleClip(const std::string& name, double fps = 20) {
   return clip.ok() ? *clip : FeatureClip{};
 }
 
-// Which canonical joints carry t (as train::PrepareRig decides it).
+// Which canonical joints carry t (as pipeline::PrepareRig decides it).
 inline std::vector<bool> AnimatedJoints(const Skeleton& canonical) {
   std::vector<bool> animated(canonical.num_joints(), false);
   for (int j = 1; j < canonical.num_joints(); ++j) animated[j] = canonical.HasPositionChannels(j);

@@ -106,15 +106,6 @@ TEST(CorpusTest, RigsOfTheCorpusRunThroughTheNetwork) {
   EXPECT_GE(joint_counts.size(), 5u);
 }
 
-TEST(CorpusTest, RigTensorsNeedEmbeddingsOfTheModelsSize) {
-  ANYRIG_REQUIRE_TEXT_ENCODER();
-  const CorpusRig& rig = ExampleCorpus().rigs[0];
-  auto bad = MakeRigTensors(rig, ExampleStats(), 256);
-  ASSERT_FALSE(bad.ok());
-  EXPECT_TRUE(Contains(bad.status().message(), rig.name)) << bad.status().message();
-  EXPECT_TRUE(Contains(bad.status().message(), "expected")) << bad.status().message();
-}
-
 TEST(CorpusTest, StatisticsCountWhatEachChannelSees) {
   ANYRIG_REQUIRE_TEXT_ENCODER();
   const Corpus& corpus = ExampleCorpus();
@@ -311,7 +302,8 @@ void ExpectSameCorpus(const Corpus& a, const Corpus& b) {
     EXPECT_EQ(x.height, y.height);
     EXPECT_EQ(x.cm_per_unit, y.cm_per_unit);
     // What the network sees of the rig is identical.
-    auto tx = MakeRigTensors(x, ExampleStats(), 512), ty = MakeRigTensors(y, ExampleStats(), 512);
+    auto tx = pipeline::MakeRigTensors(x, ExampleStats(), 512),
+         ty = pipeline::MakeRigTensors(y, ExampleStats(), 512);
     ASSERT_TRUE(tx.ok() && ty.ok());
     EXPECT_TRUE(torch::equal(tx->static_input, ty->static_input)) << x.name;
     EXPECT_TRUE(torch::equal(tx->edge_features, ty->edge_features)) << x.name;
@@ -404,42 +396,6 @@ TEST(CorpusTest, TheCacheNoticesAnEditedClip) {
   ASSERT_TRUE(after.ok()) << after.status().message();
   EXPECT_TRUE(torch::equal(after->clips[0].features, fresh->clips[0].features))
       << "features of the edited clip came from the stale cache";
-}
-
-TEST(CorpusTest, PrepareRigDescribesAndEmbedsEveryJoint) {
-  ANYRIG_REQUIRE_TEXT_ENCODER();
-  auto bvh = ReadBvhFile(ExampleRig("spider_walk.bvh"));
-  ASSERT_TRUE(bvh.ok());
-  auto profiles = LoadRigProfiles(DefaultProfilesDir());
-  ASSERT_TRUE(profiles.ok());
-  const RigProfile profile = ChooseRigProfile(*profiles, bvh->skeleton);
-  auto canonical = MakeCanonicalRig(bvh->skeleton, bvh->motion, profile);
-  ASSERT_TRUE(canonical.ok()) << canonical.status().message();
-  auto rig = PrepareRig(*canonical, "spider", "arachnid", Encoder());
-  ASSERT_TRUE(rig.ok()) << rig.status().message();
-  const int J = canonical->skeleton.num_joints();
-  EXPECT_EQ(rig->name, "spider");
-  EXPECT_EQ(rig->family, "arachnid");
-  EXPECT_EQ(rig->descriptions.size(), static_cast<size_t>(J));
-  EXPECT_EQ(rig->text.size(), static_cast<size_t>(J) * 512);
-  EXPECT_EQ(rig->key.size(), 16u);
-  EXPECT_EQ(
-      rig->key,
-      ExampleCorpus().rigs[testing_support::ClipIndex(ExampleCorpus(), "spider_walk.bvh")].key);
-  auto none = PrepareRig(*canonical, "spider", "", nullptr);
-  ASSERT_FALSE(none.ok());
-}
-
-TEST(CorpusTest, ChooseRigProfilePrefersTheNamedOneWhenItFits) {
-  auto profiles = LoadRigProfiles(DefaultProfilesDir());
-  ASSERT_TRUE(profiles.ok());
-  ASSERT_FALSE(profiles->empty());
-  auto bvh = ReadBvhFile(ExampleRig("human_cmu_walk.bvh"));
-  ASSERT_TRUE(bvh.ok());
-  const RigProfile by_structure = ChooseRigProfile(*profiles, bvh->skeleton);
-  EXPECT_EQ(ChooseRigProfile(*profiles, bvh->skeleton, "no such profile").name, by_structure.name);
-  EXPECT_EQ(ChooseRigProfile(*profiles, bvh->skeleton, by_structure.name).name, by_structure.name);
-  EXPECT_EQ(ChooseRigProfile({}, bvh->skeleton).name, DefaultRigProfile().name);
 }
 
 }  // namespace

@@ -13,9 +13,9 @@
 #include <sstream>
 
 #include "generator/model.h"
+#include "pipeline/motion_codec.h"
 #include "tests/train/train_test_util.h"
 #include "train/generator_trainer.h"
-#include "train/motion_codec.h"
 #include "train/trainer.h"
 
 namespace anyrig::train {
@@ -327,7 +327,7 @@ TEST_F(FineTuneTest, TheGeneratorContinuesOnTheTokensOfAFurtherTrainedTokenizerO
   auto before = generator::LoadGeneratorModel(c.init_from);
   auto after = generator::LoadGeneratorModel(c.out_dir + "/model.h5");
   ASSERT_TRUE(before.ok() && after.ok());
-  auto codec = MotionCodec::Load(c.tokenizer, testing_support::Encoder());
+  auto codec = pipeline::MotionCodec::Load(c.tokenizer, testing_support::Encoder());
   ASSERT_TRUE(codec.ok()) << codec.status().message();
   EXPECT_EQ((*after)->vocabulary().tokenizer_hash, (*codec)->model_hash());
   EXPECT_NE((*after)->vocabulary().tokenizer_hash, (*before)->vocabulary().tokenizer_hash);

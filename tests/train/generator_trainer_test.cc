@@ -10,11 +10,11 @@
 #include <sstream>
 
 #include "generator/model.h"
+#include "pipeline/motion_codec.h"
+#include "pipeline/motion_generator.h"
 #include "skeleton/kinematics.h"
 #include "tests/train/train_test_util.h"
 #include "train/generator_probes.h"
-#include "train/motion_codec.h"
-#include "train/motion_generator.h"
 #include "train/trainer.h"
 
 namespace anyrig::train {
@@ -126,7 +126,7 @@ TEST_F(GeneratorTrainerTest, WritesModelCheckpointTokensAndLog) {
   EXPECT_NE(log.find("validate step 4"), std::string::npos) << log;  // the spider is the test split
   auto m = generator::LoadGeneratorModel(dir_.File("run/model.h5"));
   ASSERT_TRUE(m.ok());
-  auto codec = MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
+  auto codec = pipeline::MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
   ASSERT_TRUE(codec.ok());
   EXPECT_EQ((*m)->vocabulary().tokenizer_hash, (*codec)->model_hash());
 }
@@ -167,7 +167,7 @@ TEST_F(GeneratorTrainerTest, MirroredClipsAndCaptionSegmentsJoinTheTokenCorpus) 
     m << R"({"file": "human_bandai_walk.bvh", "species": "human", "family": "human", "skeleton": "bandai", "captions": ["a person waves the left hand"], "split": "train", "segments": [{"start_s": 0.4, "end_s": 1.6, "captions": ["steps off with the right foot"]}]})" "\n"
       << R"({"file": "human_cmu_walk.bvh", "species": "human", "family": "human", "skeleton": "cmu", "captions": ["a man walks"], "split": "test"})" "\n";
   }
-  auto codec = MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
+  auto codec = pipeline::MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
   ASSERT_TRUE(codec.ok()) << codec.status().message();
   CorpusOptions co;
   co.manifest = data + "/manifest.jsonl";
@@ -261,11 +261,11 @@ TEST_F(GeneratorTrainerTest, WeightAverageAndEarlyStopKeepTheBestValidatedModel)
 // MotionProbe's turn and root-height measures on a real walk, then on the walk turned through
 // 180 degrees about the rig's up axis over its length and lowered at its end.
 TEST_F(GeneratorTrainerTest, MeasureMotionSeesTurnsAndTheRootGoingDown) {
-  auto codec = MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
+  auto codec = pipeline::MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
   ASSERT_TRUE(codec.ok()) << codec.status().message();
   auto clip = (*codec)->PrepareClip(testing_support::ExampleRig("human_bandai_walk.bvh"));
   ASSERT_TRUE(clip.ok()) << clip.status().message();
-  const PreparedRig& rig = clip->target;
+  const pipeline::PreparedRig& rig = clip->target;
   const Motion& walk = clip->source_motion;
   auto base = MeasureMotion(rig, walk);
   ASSERT_TRUE(base.ok()) << base.status().message();
@@ -293,23 +293,24 @@ class GenerateTest : public GeneratorTrainerTest {
     GeneratorTrainerTest::SetUp();
     if (IsSkipped()) return;
     Train(Options("run", 6));
-    auto codec = MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
+    auto codec = pipeline::MotionCodec::Load(Shared().tokenizer, testing_support::Encoder());
     ASSERT_TRUE(codec.ok()) << codec.status().message();
     codec_ = std::move(codec).value();
-    auto gen = MotionGenerator::Load(dir_.File("run/model.h5"), codec_.get(), testing_support::Encoder());
+    auto gen = pipeline::MotionGenerator::Load(dir_.File("run/model.h5"), codec_.get(),
+                                               testing_support::Encoder());
     ASSERT_TRUE(gen.ok()) << gen.status().message();
     generator_ = std::move(gen).value();
     auto rig = codec_->PrepareRig(testing_support::ExampleRig("spider_walk.bvh"));
     ASSERT_TRUE(rig.ok()) << rig.status().message();
     rig_ = std::move(rig).value();
   }
-  std::unique_ptr<MotionCodec> codec_;
-  std::unique_ptr<MotionGenerator> generator_;
-  PreparedRig rig_;
+  std::unique_ptr<pipeline::MotionCodec> codec_;
+  std::unique_ptr<pipeline::MotionGenerator> generator_;
+  pipeline::PreparedRig rig_;
 };
 
 TEST_F(GenerateTest, DeterministicWithASeedOnAnUnseenRig) {
-  GenerateRequest r;
+  pipeline::GenerateRequest r;
   r.text = "a spider walks";
   r.seconds = 2;
   r.seed = 7;
@@ -336,7 +337,7 @@ TEST_F(GenerateTest, DeterministicWithASeedOnAnUnseenRig) {
 }
 
 TEST_F(GenerateTest, BadRequestsAreClearErrors) {
-  GenerateRequest r;
+  pipeline::GenerateRequest r;
   r.seconds = 2;
   for (const std::string& text : {std::string(""), std::string("   \t"), std::string(1001, 'a')}) {
     r.text = text;
@@ -350,10 +351,10 @@ TEST_F(GenerateTest, BadRequestsAreClearErrors) {
   ASSERT_FALSE(long_clip.ok());
   EXPECT_NE(long_clip.status().message().find("(0, 60]"), std::string::npos);
   // a generator and a tokenizer that do not belong together
-  auto other = MotionCodec::Load(Shared().other_tokenizer, testing_support::Encoder());
+  auto other = pipeline::MotionCodec::Load(Shared().other_tokenizer, testing_support::Encoder());
   ASSERT_TRUE(other.ok());
-  auto mismatched = MotionGenerator::Load(dir_.File("run/model.h5"), other->get(),
-                                          testing_support::Encoder());
+  auto mismatched = pipeline::MotionGenerator::Load(dir_.File("run/model.h5"), other->get(),
+                                                    testing_support::Encoder());
   ASSERT_FALSE(mismatched.ok());
   EXPECT_NE(mismatched.status().message().find("another tokenizer"), std::string::npos)
       << mismatched.status().message();

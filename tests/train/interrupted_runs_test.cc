@@ -15,8 +15,8 @@
 #include <functional>
 #include <thread>
 
+#include "pipeline/tokens_file.h"
 #include "tests/train/train_test_util.h"
-#include "train/tokens_file.h"
 
 namespace anyrig::train {
 namespace {
@@ -135,15 +135,15 @@ TEST(InterruptedRuns, AKilledManifestTokenizationResumesToTheSameFile) {
   ASSERT_TRUE(KillWhen(pid, [&] { return std::filesystem::exists(partial); }))
       << "the run ended before it saved progress";
   EXPECT_FALSE(std::filesystem::exists(dir.File("killed.h5")));
-  auto progress = ReadTokensFile(partial);
+  auto progress = pipeline::ReadTokensFile(partial);
   ASSERT_TRUE(progress.ok()) << progress.status().message();
   EXPECT_GE(progress->clips.size(), 1u);
   EXPECT_LT(progress->clips.size(), 30u);
   ASSERT_EQ(RunAnyrig(args("killed.h5") + " --resume"), 0);
   EXPECT_FALSE(std::filesystem::exists(partial));
   EXPECT_EQ(Temporaries(dir.path()), std::vector<std::string>{});
-  auto a = ReadTokensFile(dir.File("straight.h5"));
-  auto b = ReadTokensFile(dir.File("killed.h5"));
+  auto a = pipeline::ReadTokensFile(dir.File("straight.h5"));
+  auto b = pipeline::ReadTokensFile(dir.File("killed.h5"));
   ASSERT_TRUE(a.ok() && b.ok());
   ASSERT_EQ(a->clips.size(), b->clips.size());
   for (size_t i = 0; i < a->clips.size(); ++i) {

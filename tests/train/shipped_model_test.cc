@@ -10,11 +10,11 @@
 #include <filesystem>
 #include <iostream>
 
+#include "pipeline/motion_codec.h"
+#include "pipeline/motion_generator.h"
 #include "tests/train/train_test_util.h"
 #include "train/evaluation.h"
 #include "train/generator_probes.h"
-#include "train/motion_codec.h"
-#include "train/motion_generator.h"
 
 namespace anyrig {
 namespace {
@@ -24,9 +24,9 @@ constexpr double kBandaiWalkCrossRetargetBound = 7.7;   // x1e-3 (measured 6.13)
 
 TEST(ShippedModelTest, LoadsAndReconstructsAnExampleClipWithinItsBound) {
   ANYRIG_REQUIRE_TEXT_ENCODER();
-  const std::string path = train::DefaultTokenizerPath();
+  const std::string path = pipeline::DefaultTokenizerPath();
   ASSERT_TRUE(std::filesystem::exists(path)) << path << " is the shipped model";
-  auto codec = train::MotionCodec::Load(path, testing_support::Encoder());
+  auto codec = pipeline::MotionCodec::Load(path, testing_support::Encoder());
   ASSERT_TRUE(codec.ok()) << codec.status().message();
   EXPECT_EQ((*codec)->model().config().name, "small");
   auto clip = (*codec)->PrepareClip(testing_support::SourceFile("examples/rigs/human_bandai_walk.bvh"));
@@ -48,7 +48,8 @@ TEST(ShippedModelTest, LoadsAndReconstructsAnExampleClipWithinItsBound) {
 // 0): SAME's error relative to the root, as results/tokenizer.md measures it on test clips.
 TEST(ShippedModelTest, RetargetsTheExampleWalkOntoAnUnprofiledVariantWithinItsBound) {
   ANYRIG_REQUIRE_TEXT_ENCODER();
-  auto codec = train::MotionCodec::Load(train::DefaultTokenizerPath(), testing_support::Encoder());
+  auto codec =
+      pipeline::MotionCodec::Load(pipeline::DefaultTokenizerPath(), testing_support::Encoder());
   ASSERT_TRUE(codec.ok()) << codec.status().message();
   const std::string file = testing_support::SourceFile("examples/rigs/human_bandai_walk.bvh");
   auto clip = (*codec)->PrepareClip(file);
@@ -71,14 +72,15 @@ TEST(ShippedModelTest, TheGeneratorWalksWhenAskedToAndStandsWhenAskedTo) {
   ANYRIG_REQUIRE_TEXT_ENCODER();
   const std::string path = generator::DefaultGeneratorPath();
   ASSERT_TRUE(std::filesystem::exists(path)) << path << " is the shipped generator";
-  auto codec = train::MotionCodec::Load(train::DefaultTokenizerPath(), testing_support::Encoder());
+  auto codec =
+      pipeline::MotionCodec::Load(pipeline::DefaultTokenizerPath(), testing_support::Encoder());
   ASSERT_TRUE(codec.ok()) << codec.status().message();
-  auto gen = train::MotionGenerator::Load(path, codec->get(), testing_support::Encoder());
+  auto gen = pipeline::MotionGenerator::Load(path, codec->get(), testing_support::Encoder());
   ASSERT_TRUE(gen.ok()) << gen.status().message();
   auto rig = (*codec)->PrepareRig(testing_support::SourceFile("examples/rigs/human_bandai_walk.bvh"));
   ASSERT_TRUE(rig.ok()) << rig.status().message();
   auto probe_of = [&](const std::string& text, uint64_t seed) {
-    train::GenerateRequest r;
+    pipeline::GenerateRequest r;
     r.text = text;
     r.seconds = 4;
     r.seed = seed;

@@ -1,8 +1,9 @@
-// Test helpers of tests/train: the real sentence encoder (tests are skipped without its
-// weights, which scripts/prepare-text-encoder.sh makes), the corpus of examples/rigs, a tiny
-// model on it, folders of example clips, and a reader for train.log lines.
+// Test helpers of tests/train and tests/pipeline: the real sentence encoder (tests are skipped
+// without its weights, which scripts/prepare-text-encoder.sh makes), the corpus of
+// examples/rigs, a tiny model on it, folders of example clips, and a reader for train.log lines.
 #pragma once
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -16,6 +17,7 @@
 #include "text/sentence_encoder.h"
 #include "tokenizer/model.h"
 #include "train/corpus.h"
+#include "train/sampler.h"
 
 namespace anyrig::testing_support {
 
@@ -79,9 +81,33 @@ inline int ClipIndex(const train::Corpus& corpus, const std::string& file) {
 
 inline tokenizer::RigTensors CorpusRigTensors(const train::Corpus& corpus, int rig,
                                               const FeatureStats& stats) {
-  auto t = train::MakeRigTensors(corpus.rigs.at(rig), stats, 512);
+  auto t = pipeline::MakeRigTensors(corpus.rigs.at(rig), stats, 512);
   EXPECT_TRUE(t.ok()) << t.status().message();
   return t.ok() ? *t : tokenizer::RigTensors{};
+}
+
+// A fresh tiny model whose codebooks were initialised from latents of the example corpus, so
+// that its tokens vary, saved to `path`.
+inline void MakeModelFile(const tokenizer::TokenizerConfig& config, const std::string& path,
+                          uint64_t seed = 0) {
+  tokenizer::TokenizerModel model(config, ExampleStats(), seed);
+  if (config.bottleneck.kind == "rvq") {
+    torch::NoGradGuard no_grad;
+    const train::Corpus& corpus = ExampleCorpus();
+    train::WindowSampler sampler(corpus, AllClips(corpus), config.data,
+                                 config.bottleneck.downsample);
+    std::vector<torch::Tensor> latents;
+    for (const train::SubBatch& sb : sampler.Fixed(10)) {
+      const auto rig = CorpusRigTensors(corpus, sb.rig, model.stats());
+      const auto z = model.network->Encode(model.NormalizeInput(sb.features, rig), rig).latent;
+      latents.push_back(z.reshape({-1, z.size(2)}));
+    }
+    auto q = model.network->quantizer();
+    auto r = q->forward(torch::cat(latents), config.bottleneck.layers, true);
+    q->ApplyUpdate(r.statistics, at::make_generator<at::CPUGeneratorImpl>(seed));
+  }
+  const Status s = tokenizer::SaveTokenizerModel(path, model);
+  ASSERT_TRUE(s.ok()) << s.message();
 }
 
 // A folder holding copies of examples/rigs/NAMES.

@@ -146,7 +146,7 @@ double FixedWindowLoss(tokenizer::TokenizerModel& model, const Corpus& corpus) {
                         model.config().bottleneck.downsample);
   double total = 0, windows = 0;
   for (const SubBatch& sb : sampler.Fixed(10)) {
-    auto rig = MakeRigTensors(corpus.rigs[sb.rig], model.stats(), 512);
+    auto rig = pipeline::MakeRigTensors(corpus.rigs[sb.rig], model.stats(), 512);
     EXPECT_TRUE(rig.ok());
     const torch::Tensor input = model.NormalizeInput(sb.features, *rig);
     const auto enc = model.network->Encode(input, *rig);
