@@ -7,7 +7,6 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
-#include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -21,6 +20,7 @@
 #include <thread>
 
 #include "generator/model.h"
+#include "tests/train/child_process.h"
 #include "tests/train/train_test_util.h"
 
 namespace anyrig::train {
@@ -199,10 +199,9 @@ class LaunchTest : public ::testing::Test {
   // Runs `anyrig ARGS` through the shell; returns the exit code, stderr in *err.
   int Anyrig(const std::string& args, std::string* err = nullptr) {
     const std::string err_path = dir_.File("stderr.txt");
-    const int status = std::system((std::string("'") + ANYRIG_BINARY + "' " + args + " > /dev/null 2> '" +
-                                    err_path + "'").c_str());
+    const int code = testing_support::RunAnyrigToEnd(args + " > /dev/null 2> '" + err_path + "'");
     if (err != nullptr) *err = testing_support::ReadText(err_path);
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return code;
   }
 
   std::string Tokenizer(const std::string& out, int steps) {
@@ -267,37 +266,21 @@ TEST_F(LaunchTest, ARankThatDiesStopsTheOthersWithAClearError) {
   const int port = FreePort();
   const std::string command = Tokenizer("dies", 100000) + " --dist-timeout 10";
   auto start_rank = [&](int rank) {
-    const pid_t pid = fork();
-    if (pid == 0) {
-      const std::string line = std::string("exec '") + ANYRIG_BINARY + "' " + command +
-                               " --world-size 2 --rank " + std::to_string(rank) +
-                               " --master 127.0.0.1:" + std::to_string(port) + " 2> '" +
-                               dir_.File("rank" + std::to_string(rank) + ".err") + "'";
-      execl("/bin/sh", "sh", "-c", line.c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    return pid;
+    return testing_support::StartAnyrig(command + " --world-size 2 --rank " +
+                                        std::to_string(rank) + " --master 127.0.0.1:" +
+                                        std::to_string(port) + " 2> '" +
+                                        dir_.File("rank" + std::to_string(rank) + ".err") + "'");
   };
   const pid_t r0 = start_rank(0), r1 = start_rank(1);
   // wait until both train, then kill rank 1
   const std::string log = dir_.File("dies/train.log");
-  const auto deadline = Clock::now() + std::chrono::seconds(120);
-  while (Clock::now() < deadline && !Contains(testing_support::ReadText(log), "step 3/")) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ASSERT_TRUE(Contains(testing_support::ReadText(log), "step 3/")) << testing_support::ReadText(log);
-  kill(r1, SIGKILL);
-  int status = 0;
-  waitpid(r1, &status, 0);
-  const auto killed = Clock::now();
+  const bool trained = testing_support::KillWhen(
+      r1, [&] { return Contains(testing_support::ReadText(log), "step 3/"); });
+  if (!trained) testing_support::KillAndReap(r0);
+  ASSERT_TRUE(trained) << testing_support::ReadText(log);
   int s0 = 0;
-  pid_t done = 0;
-  while (Clock::now() < killed + std::chrono::seconds(60) && (done = waitpid(r0, &s0, WNOHANG)) == 0) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  if (done == 0) {
-    kill(r0, SIGKILL);
-    waitpid(r0, &s0, 0);
+  if (!testing_support::WaitForExit(r0, std::chrono::seconds(60), &s0)) {
+    testing_support::KillAndReap(r0);
     FAIL() << "rank 0 still runs 60 s after rank 1 died";
   }
   EXPECT_TRUE(WIFEXITED(s0) && WEXITSTATUS(s0) == 1);

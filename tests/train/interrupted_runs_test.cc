@@ -3,64 +3,32 @@
 // After the kill no output file is half-written (the model and the token file do not exist,
 // no temporary file survives the next run), the last checkpoint or progress file loads, and
 // --resume ends with exactly what an uninterrupted run gives.
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <functional>
-#include <thread>
 
 #include "pipeline/tokens_file.h"
+#include "tests/train/child_process.h"
 #include "tests/train/train_test_util.h"
 
 namespace anyrig::train {
 namespace {
 
+using testing_support::KillWhen;
 using testing_support::ScopedTempDir;
-using Clock = std::chrono::steady_clock;
 
 bool Contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
 }
 
-// Starts `anyrig ARGS` (shell-quoted) in the background.
+// Starts `anyrig ARGS` (shell-quoted) in the background, its output discarded.
 pid_t Start(const std::string& args) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const std::string line = std::string("exec '") + ANYRIG_BINARY + "' " + args + " > /dev/null 2>&1";
-    execl("/bin/sh", "sh", "-c", line.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  return pid;
+  return testing_support::StartAnyrig(args + " > /dev/null 2>&1");
 }
 
 int RunAnyrig(const std::string& args) {
-  const int status = std::system((std::string("'") + ANYRIG_BINARY + "' " + args + " > /dev/null 2>&1").c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-// Waits until `ready()` (true) or 120 s (false), then kills `pid` with SIGKILL.
-bool KillWhen(pid_t pid, const std::function<bool()>& ready) {
-  const auto deadline = Clock::now() + std::chrono::seconds(120);
-  bool ok = false;
-  while (Clock::now() < deadline) {
-    if (ready()) {
-      ok = true;
-      break;
-    }
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) return false;  // ended before the kill
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  kill(pid, SIGKILL);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return ok;
+  return testing_support::RunAnyrigToEnd(args + " > /dev/null 2>&1");
 }
 
 std::vector<std::string> Temporaries(const std::string& folder) {
