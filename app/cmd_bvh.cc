@@ -22,6 +22,7 @@
 #include "app/cli_args.h"
 #include "app/command.h"
 #include "skeleton/bvh.h"
+#include "skeleton/scene_file.h"
 #include "skeleton/canonical.h"
 #include "skeleton/describer.h"
 #include "skeleton/feature_path.h"
@@ -154,6 +155,7 @@ const std::vector<OptionSpec>& InfoOptions() {
   static const std::vector<OptionSpec> specs = [] {
     std::vector<OptionSpec> v = {
         {"--joints", "", "", "add one line per joint: name, parent, channels, description"},
+        {"--clip", "", "NAME", "a character file's clip (default: its first)"},
     };
     for (OptionSpec& o : ProfileOptions()) v.push_back(o);
     return v;
@@ -182,7 +184,8 @@ int RunInfo(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   const std::string& path = parsed.positional[0];
-  Result<BvhFile> file = ReadBvhFile(path);
+  std::string chosen;
+  Result<BvhFile> file = ReadMotionFile(path, parsed.Get("--clip"), &chosen);
   if (!file.ok()) {
     std::cerr << "anyrig bvh info: " << file.status().message() << "\n";
     return kExitInput;
@@ -190,6 +193,20 @@ int RunInfo(const std::vector<std::string>& args) {
   PrintWarnings(*file);
   const Skeleton& sk = file->skeleton;
   const Motion& motion = file->motion;
+  std::ostringstream character;
+  if (IsSceneFile(path)) {
+    // A character: its meshes and clips besides the armature.
+    Result<SceneFile> scene = ReadSceneFile(path);
+    if (!scene.ok()) {
+      std::cerr << "anyrig bvh info: " << scene.status().message() << "\n";
+      return kExitInput;
+    }
+    character << "character:     " << scene->meshes << " meshes (" << scene->skinned_meshes
+              << " skinned), " << scene->materials << " materials; " << scene->up_note << "\n";
+    character << "clips:         " << scene->clips.size();
+    for (const SceneClip& c : scene->clips) character << "\n  " << c.name << " (" << FormatNumber(c.seconds, 4) << " s)";
+    character << "\nread:          " << chosen << "\n";
+  }
   size_t num_channels = 0, with_positions = 0;
   std::map<std::string, int> orders;
   for (int j = 0; j < sk.num_joints(); ++j) {
@@ -198,7 +215,7 @@ int RunInfo(const std::vector<std::string>& args) {
     ++orders[RotationOrderName(sk.channels[j])];
   }
   std::ostringstream out;
-  out << "file:          " << path << "\n";
+  out << "file:          " << path << "\n" << character.str();
   out << "joints:        " << sk.num_joints() << " (root " << sk.names[0] << ", "
       << sk.end_sites.size() << " End Sites)\n";
   out << "channels:      " << num_channels << " per frame; " << with_positions
@@ -388,7 +405,7 @@ int RunConvert(const std::vector<std::string>& args) {
   }
   const std::string& in = parsed.positional[0];
   const std::string out = parsed.Get("--output");
-  Result<BvhFile> file = ReadBvhFile(in);
+  Result<BvhFile> file = ReadMotionFile(in);
   if (!file.ok()) {
     std::cerr << "anyrig bvh convert: " << file.status().message() << "\n";
     return kExitInput;
@@ -477,7 +494,7 @@ int RunDescribe(const std::vector<std::string>& args) {
     DescribeHelp(std::cerr);
     return kExitUsage;
   }
-  Result<BvhFile> file = ReadBvhFile(parsed.positional[0]);
+  Result<BvhFile> file = ReadMotionFile(parsed.positional[0]);
   if (!file.ok()) {
     std::cerr << "anyrig bvh describe: " << file.status().message() << "\n";
     return kExitInput;
@@ -584,7 +601,7 @@ int RunProfileCommand(const std::vector<std::string>& args) {
   }
   const std::string& path = parsed.positional[0];
   const std::string out = parsed.Get("--output");
-  Result<BvhFile> file = ReadBvhFile(path);
+  Result<BvhFile> file = ReadMotionFile(path);
   if (!file.ok()) {
     std::cerr << "anyrig bvh profile: " << file.status().message() << "\n";
     return kExitInput;

@@ -16,6 +16,8 @@
 #include "pipeline/motion_codec.h"
 #include "pipeline/tokens_file.h"
 #include "skeleton/bvh.h"
+#include "skeleton/glb_writer.h"
+#include "skeleton/scene_file.h"
 #include "skeleton/manifest.h"
 #include "text/sentence_encoder.h"
 
@@ -92,13 +94,16 @@ bool Parse(const std::vector<std::string>& args, size_t first, const std::vector
   return true;
 }
 
-int WriteMotion(const std::string& who, const std::string& path, const anyrig::Skeleton& skeleton,
-                const Result<anyrig::Motion>& motion) {
+// `motion` on the rig read from `rig_path` to `path`: BVH, or a .glb copy of a .glb rig with
+// the motion added as the animation `name`.
+int WriteMotion(const std::string& who, const std::string& path, const std::string& rig_path,
+                const anyrig::Skeleton& skeleton, const Result<anyrig::Motion>& motion,
+                const std::string& name) {
   if (!motion.ok()) {
     std::cerr << who << ": " << motion.status().message() << "\n";
     return kExitInput;
   }
-  const Status s = anyrig::WriteBvhFile(path, skeleton, *motion);
+  const Status s = anyrig::WriteMotionFile(path, rig_path, skeleton, *motion, name);
   if (!s.ok()) {
     std::cerr << who << ": " << s.message() << "\n";
     return kExitInput;
@@ -347,9 +352,10 @@ int RunDetokenize(const std::vector<std::string>& args) {
   const int frames = clip->frames > 0 && clip->fps > 0
                          ? static_cast<int>(std::lround(clip->frames * fps / clip->fps))
                          : -1;
-  return WriteMotion("anyrig detokenize", p.Get("-o"), rig->source,
+  return WriteMotion("anyrig detokenize", p.Get("-o"), p.Get("--rig"), rig->source,
                      s.codec->Detokenize(clip->tokens, *rig, fps,
-                                         static_cast<int>(clip->model_frames), frames));
+                                         static_cast<int>(clip->model_frames), frames),
+                     "anyrig " + clip->name);
 }
 
 // ---- reconstruct and retarget
@@ -357,8 +363,10 @@ int RunDetokenize(const std::vector<std::string>& args) {
 int RunReconstruct(const std::vector<std::string>& args) {
   const char usage[] =
       "usage: anyrig reconstruct IN.bvh -o OUT.bvh [options]\n"
-      "  encodes, quantises and decodes a clip on its own rig (windows of 64 frames, blended)\n";
-  const auto specs = With({{"-o", "-o", "OUT.bvh", "output BVH (required)"}});
+      "  encodes, quantises and decodes a clip on its own rig (windows of 64 frames, blended);\n"
+      "  IN may be a character (.glb .gltf .fbx .dae), OUT a .glb copy of a .glb IN\n";
+  const auto specs = With({{"-o", "-o", "OUT.bvh", "output BVH or .glb (required)"},
+                           {"--clip", "", "NAME", "the clip of a character file (default: its first)"}});
   ParsedArgs p;
   int code = 0;
   if (!Parse(args, 1, specs, usage, &p, &code)) return code;
@@ -368,21 +376,24 @@ int RunReconstruct(const std::vector<std::string>& args) {
   }
   Session s;
   if (const int e = Open(p, "anyrig reconstruct", &s)) return e;
-  auto clip = s.codec->PrepareClip(p.positional[0]);
+  auto clip = s.codec->PrepareClip(p.positional[0], p.Get("--clip"));
   if (!clip.ok()) {
     std::cerr << "anyrig reconstruct: " << clip.status().message() << "\n";
     return kExitInput;
   }
-  return WriteMotion("anyrig reconstruct", p.Get("-o"), clip->target.source,
-                     s.codec->Reconstruct(*clip));
+  if (anyrig::IsSceneFile(p.positional[0])) std::cerr << clip->target.read_note << "\n";
+  return WriteMotion("anyrig reconstruct", p.Get("-o"), p.positional[0], clip->target.source,
+                     s.codec->Reconstruct(*clip), "anyrig reconstruction");
 }
 
 int RunRetarget(const std::vector<std::string>& args) {
   const char usage[] =
       "usage: anyrig retarget SRC.bvh --rig TARGET.bvh -o OUT.bvh [options]\n"
-      "  motion of any rig onto any other (a human walk onto a fox, a fox trot onto a human)\n";
+      "  motion of any rig onto any other (a human walk onto a fox, a fox trot onto a human);\n"
+      "  SRC and TARGET may be characters (.glb .gltf .fbx .dae), OUT a .glb copy of a .glb TARGET\n";
   const auto specs = With({{"--rig", "", "TARGET.bvh", "target rig (motion optional) (required)"},
-                           {"-o", "-o", "OUT.bvh", "output BVH (required)"}});
+                           {"-o", "-o", "OUT.bvh", "output BVH or .glb (required)"},
+                           {"--clip", "", "NAME", "the clip of a character SRC (default: its first)"}});
   ParsedArgs p;
   int code = 0;
   if (!Parse(args, 1, specs, usage, &p, &code)) return code;
@@ -392,17 +403,20 @@ int RunRetarget(const std::vector<std::string>& args) {
   }
   Session s;
   if (const int e = Open(p, "anyrig retarget", &s)) return e;
-  auto clip = s.codec->PrepareClip(p.positional[0]);
+  auto clip = s.codec->PrepareClip(p.positional[0], p.Get("--clip"));
   if (!clip.ok()) {
     std::cerr << "anyrig retarget: " << clip.status().message() << "\n";
     return kExitInput;
   }
+  if (anyrig::IsSceneFile(p.positional[0])) std::cerr << clip->target.read_note << "\n";
   auto rig = s.codec->PrepareRig(p.Get("--rig"));
   if (!rig.ok()) {
     std::cerr << "anyrig retarget: " << rig.status().message() << "\n";
     return kExitInput;
   }
-  return WriteMotion("anyrig retarget", p.Get("-o"), rig->source, s.codec->Retarget(*clip, *rig));
+  const std::string source_name = std::filesystem::path(p.positional[0]).stem().string();
+  return WriteMotion("anyrig retarget", p.Get("-o"), p.Get("--rig"), rig->source,
+                     s.codec->Retarget(*clip, *rig), "retargeted " + source_name);
 }
 
 const anyrig::app::CommandRegistration kTokenize{"tokenize", "BVH -> motion tokens", RunTokenize};

@@ -12,6 +12,8 @@
 #include "pipeline/motion_codec.h"
 #include "pipeline/motion_generator.h"
 #include "skeleton/bvh.h"
+#include "skeleton/glb_writer.h"
+#include "skeleton/scene_file.h"
 #include "text/sentence_encoder.h"
 
 namespace {
@@ -34,8 +36,8 @@ const char kUsage[] =
 std::vector<OptionSpec> Options() {
   return {
       {"--text", "", "T", "what the motion is, e.g. \"a fox gallops\""},
-      {"--rig", "", "R.bvh", "the rig to animate (any BVH; motion optional)"},
-      {"-o", "-o", "OUT.bvh", "output BVH"},
+      {"--rig", "", "R.bvh", "the rig to animate: any BVH (motion optional) or character (.glb .gltf .fbx .dae)"},
+      {"-o", "-o", "OUT.bvh", "output BVH, or .glb: a copy of a .glb rig with the motion added"},
       {"--seconds", "", "S", "length in (0, 60] (default: estimated from the text)"},
       {"--prompts", "", "FILE", "many prompts, one per line (see above)"},
       {"--seed", "", "N", "seed of the sampling (default 0)"},
@@ -228,7 +230,9 @@ int RunGenerate(const std::vector<std::string>& args) {
   }
   int failures = 0;
   for (const Prompt& prompt : prompts) {
-    auto bvh = anyrig::ReadBvhFile(prompt.rig);
+    std::string note;
+    auto bvh = anyrig::ReadMotionFile(prompt.rig, "", &note);
+    if (bvh.ok() && anyrig::IsSceneFile(prompt.rig)) std::cerr << note << "\n";
     if (!bvh.ok()) {
       std::cerr << who << ": " << prompt.where << ": " << bvh.status().message() << "\n";
       ++failures;
@@ -251,7 +255,7 @@ int RunGenerate(const std::vector<std::string>& args) {
       ++failures;
       continue;
     }
-    const Status s = anyrig::WriteBvhFile(prompt.output, rig->source, out->motion);
+    const Status s = anyrig::WriteMotionFile(prompt.output, prompt.rig, rig->source, out->motion, prompt.text);
     if (!s.ok()) {
       std::cerr << who << ": " << s.message() << "\n";
       ++failures;

@@ -8,6 +8,7 @@
 
 #include "skeleton/bvh.h"
 #include "skeleton/resample.h"
+#include "skeleton/scene_file.h"
 #include "text/sentence_encoder.h"
 
 namespace anyrig::pipeline {
@@ -51,10 +52,13 @@ double MaxClipBytes() {
   return (gb && end != gb && value > 0) ? value * 1e9 : 4e9;
 }
 
-Result<PreparedRig> MotionCodec::PrepareRig(const std::string& bvh_path) const {
-  auto bvh = ReadBvhFile(bvh_path);
-  if (!bvh.ok()) return bvh.status();
-  return PrepareRig(bvh->skeleton, bvh->motion, bvh_path, DescriptionOverridesFor(bvh_path));
+Result<PreparedRig> MotionCodec::PrepareRig(const std::string& path, const std::string& clip) const {
+  std::string note;
+  auto file = ReadMotionFile(path, clip, &note);
+  if (!file.ok()) return file.status();
+  auto rig = PrepareRig(file->skeleton, file->motion, path, DescriptionOverridesFor(path));
+  if (rig.ok()) rig->read_note = note;
+  return rig;
 }
 
 RigProfile MotionCodec::ProfileFor(const Skeleton& skeleton) const {
@@ -90,10 +94,13 @@ Result<PreparedRig> MotionCodec::PrepareRig(const Skeleton& skeleton, const Moti
   return out;
 }
 
-Result<PreparedClip> MotionCodec::PrepareClip(const std::string& bvh_path) const {
-  auto bvh = ReadBvhFile(bvh_path);
-  if (!bvh.ok()) return bvh.status();
-  return PrepareClip(bvh->skeleton, bvh->motion, bvh_path, DescriptionOverridesFor(bvh_path));
+Result<PreparedClip> MotionCodec::PrepareClip(const std::string& path, const std::string& clip) const {
+  std::string note;
+  auto file = ReadMotionFile(path, clip, &note);
+  if (!file.ok()) return file.status();
+  auto prepared = PrepareClip(file->skeleton, file->motion, path, DescriptionOverridesFor(path));
+  if (prepared.ok()) prepared->target.read_note = note;
+  return prepared;
 }
 
 Result<PreparedClip> MotionCodec::PrepareClip(const Skeleton& skeleton, const Motion& motion,

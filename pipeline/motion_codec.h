@@ -48,6 +48,7 @@ struct PreparedRig {
   NetworkRig rig;
   tokenizer::RigTensors tensors;
   std::string hash;        // of the canonical rig (token files record it)
+  std::string read_note;   // a character file: which clip was read (ReadMotionFile)
 };
 
 // A clip ready to encode: its rig plus the motion at the model's fps.
@@ -77,10 +78,11 @@ class MotionCodec {
   const tokenizer::TokenizerModel& model() const { return *model_; }
   std::string model_hash() const { return model_hash_; }
 
-  // Reads a BVH file. PrepareRig accepts a rig without motion; PrepareClip needs at least
-  // two frames. Errors name the file. Joint-description overrides beside a file are applied
-  // (DescriptionOverridesFor in pipeline/network_rig.h).
-  Result<PreparedRig> PrepareRig(const std::string& bvh_path) const;
+  // Reads a BVH or character file (.glb .gltf .fbx .dae: its clip `clip`, default the first;
+  // skeleton/scene_file.h). PrepareRig accepts a rig without motion; PrepareClip needs at
+  // least two frames. Errors name the file. Joint-description overrides beside a file are
+  // applied (DescriptionOverridesFor in pipeline/network_rig.h).
+  Result<PreparedRig> PrepareRig(const std::string& path, const std::string& clip = "") const;
   Result<PreparedRig> PrepareRig(const Skeleton& skeleton, const Motion& motion,
                                  const std::string& name,
                                  const std::string& descriptions_yaml = "") const;
@@ -91,7 +93,7 @@ class MotionCodec {
   // The rig profile PrepareRig uses for `skeleton`: the best match among the codec's
   // profiles, else one derived from the skeleton.
   RigProfile ProfileFor(const Skeleton& skeleton) const;
-  Result<PreparedClip> PrepareClip(const std::string& bvh_path) const;
+  Result<PreparedClip> PrepareClip(const std::string& path, const std::string& clip = "") const;
   Result<PreparedClip> PrepareClip(const Skeleton& skeleton, const Motion& motion,
                                    const std::string& name,
                                    const std::string& descriptions_yaml = "") const;

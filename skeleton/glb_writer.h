@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "skeleton/scene_file.h"
+#include "skeleton/skeleton.h"
 #include "skeleton/status.h"
 
 namespace anyrig {
@@ -21,5 +22,11 @@ namespace anyrig {
 Status WriteGlbWithAnimation(const std::string& in_glb, const std::string& out_glb,
                              const std::string& animation_name,
                              const std::vector<NodeTrack>& tracks, double fps);
+
+// Writes `motion` (on `skeleton`, the rig read from `rig_path`) to `out`: a .glb output is a
+// copy of the .glb character `rig_path` with the motion added as the animation `name`; any
+// other output is a BVH file. Errors: a .glb output from a rig that is not a .glb.
+Status WriteMotionFile(const std::string& out, const std::string& rig_path, const Skeleton& skeleton,
+                       const Motion& motion, const std::string& name);
 
 }  // namespace anyrig

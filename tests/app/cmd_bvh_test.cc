@@ -129,6 +129,16 @@ TEST_F(CmdBvhTest, InfoOnEveryExampleRig) {
   }
 }
 
+TEST_F(CmdBvhTest, InfoOnACharacterListsItsMeshesAndClips) {
+  const std::string fox = std::string(ANYRIG_SOURCE_DIR) + "/examples/characters/Fox.glb";
+  const RunResult r = Run({"bvh", "info", fox, "--clip", "Gallop"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("character:     5 meshes (5 skinned), 6 materials; glTF: Y up, metres"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("clips:         12"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("clip 'Gallop' (14 frames at 24 fps"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("joints:        52"), std::string::npos) << r.out;
+}
+
 TEST_F(CmdBvhTest, InfoJointsListsEveryJoint) {
   const std::string path = Write("small.bvh", kSmall);
   const RunResult r = Run({"bvh", "info", path, "--joints"});

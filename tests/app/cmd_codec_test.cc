@@ -9,6 +9,7 @@
 #include <string>
 
 #include "skeleton/bvh.h"
+#include "skeleton/scene_file.h"
 #include "tests/app/tiny_model.h"
 
 namespace anyrig {
@@ -159,6 +160,39 @@ TEST_F(CmdCodecTest, ReconstructAndRetarget) {
   EXPECT_GE(result.motion.num_frames, cmu.motion.num_frames - 6);  // 120 fps vs 20 fps grid
   EXPECT_LE(result.motion.num_frames, cmu.motion.num_frames);
   for (const auto& q : result.motion.rotations) ASSERT_TRUE(q.coeffs().allFinite());
+}
+
+// A character file in and out: a clip of a .glb reconstructs to BVH, motion retargets onto
+// the character and comes back as a copy of it with one more animation of the asked length.
+TEST_F(CmdCodecTest, CharactersInAndOut) {
+  const std::string fox = std::string(ANYRIG_SOURCE_DIR) + "/examples/characters/Fox.glb";
+  const std::string bvh = dir_.File("fox_walk.bvh");
+  const RunResult r = Run({"reconstruct", fox, "--clip", "Walk", "-o", bvh});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.err, "clip 'Walk' (26 frames at 24 fps")) << r.err;
+  EXPECT_EQ(Read(bvh).motion.num_frames, 26);
+  const std::string glb = dir_.File("fox_cmu.glb");
+  const RunResult t = Run({"retarget", ExampleRigPath("human_cmu_walk.bvh"), "--rig", fox, "-o", glb});
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  auto scene = ReadSceneFile(glb);
+  ASSERT_TRUE(scene.ok()) << scene.status().message();
+  ASSERT_EQ(scene->clips.size(), 13u);
+  EXPECT_EQ(scene->clips.back().name, "retargeted human_cmu_walk");
+  EXPECT_EQ(scene->skinned_meshes, 5);
+  auto clip = ReadMotionFile(glb, "retargeted human_cmu_walk");
+  ASSERT_TRUE(clip.ok()) << clip.status().message();
+  const BvhFile cmu = Read(ExampleRigPath("human_cmu_walk.bvh"));
+  EXPECT_NEAR(clip->motion.num_frames / clip->motion.fps, cmu.motion.num_frames / cmu.motion.fps, 0.1);
+  // Errors: an unknown clip names the clips; a .glb from a BVH rig; nothing written.
+  const RunResult unknown = Run({"reconstruct", fox, "--clip", "Moonwalk", "-o", dir_.File("x.bvh")});
+  EXPECT_EQ(unknown.exit_code, 1);
+  EXPECT_TRUE(Contains(unknown.err, "no clip named 'Moonwalk' (clips: Attack,")) << unknown.err;
+  const RunResult from_bvh =
+      Run({"reconstruct", ExampleRigPath("snake_walk.bvh"), "-o", dir_.File("snake.glb")});
+  EXPECT_EQ(from_bvh.exit_code, 1);
+  EXPECT_TRUE(Contains(from_bvh.err, "a .glb output copies a .glb character")) << from_bvh.err;
+  EXPECT_FALSE(std::ifstream(dir_.File("x.bvh")).good());
+  EXPECT_FALSE(std::ifstream(dir_.File("snake.glb")).good());
 }
 
 TEST_F(CmdCodecTest, EvalReadsAManifestOfRelativeAndAbsolutePaths) {
