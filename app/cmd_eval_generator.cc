@@ -6,9 +6,12 @@
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "app/cli_args.h"
 #include "app/eval_generator.h"
@@ -57,9 +60,28 @@ struct Probes {
 // The metrics table: real test motion, the generator (over `repeats` seeds, 95% interval)
 // and the retrieval baseline (the training clip of the nearest caption), scored by an
 // evaluator trained here on the training clips.
+// Paraphrases of test captions by clip file (bench/plain_language/paraphrased_test.jsonl:
+// {"file", "caption", ...} a line); errors name the file and line.
+Result<std::map<std::string, std::string>> ReadParaphrases(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Status::Error(path + ": cannot open");
+  std::map<std::string, std::string> out;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_discarded() || !j.is_object() || !j.contains("file") || !j.contains("caption") ||
+        !j["file"].is_string() || !j["caption"].is_string()) {
+      return Status::Error(path + ":" + std::to_string(n) + ": expected {\"file\": ..., \"caption\": ...}");
+    }
+    out[j["file"].get<std::string>()] = j["caption"].get<std::string>();
+  }
+  return out;
+}
+
 Status Metrics(const pipeline::MotionCodec& codec, const pipeline::MotionGenerator& gen,
                text::SentenceEncoder* encoder, const std::string& cache, int repeats, int steps,
-               std::ostream& md) {
+               const std::string& paraphrases_path, std::ostream& md) {
   train::CorpusOptions co;
   co.manifest = train::DefaultManifest();
   co.splits = {"train", "test"};
@@ -83,92 +105,119 @@ Status Metrics(const pipeline::MotionCodec& codec, const pipeline::MotionGenerat
     (s.split == "test" ? test : train_items).push_back(static_cast<int>(i));
   }
   if (test.size() < 4) return Status::Error("the test split has too few captioned clips");
-  std::vector<torch::Tensor> real, retrieved;
-  std::vector<torch::Tensor> text_rows;
+  std::vector<torch::Tensor> real;
+  std::vector<torch::Tensor> first_captions;
   for (int i : test) {
-    const auto& s = tokens->sequences[i];
-    real.push_back(s.tokens);
-    text_rows.push_back(tokens->text[s.captions[0]]);
-    // retrieval baseline: the training clip whose caption is nearest (cosine of the sentence
-    // embeddings) to this test caption
-    double best = -2;
-    int best_item = train_items[0];
-    for (int j : train_items) {
-      for (int c : tokens->sequences[j].captions) {
-        const double cos = torch::dot(tokens->text[c], text_rows.back()).item<double>();
-        if (cos > best) best = cos, best_item = j;
-      }
-    }
-    retrieved.push_back(tokens->sequences[best_item].tokens);
+    real.push_back(tokens->sequences[i].tokens);
+    first_captions.push_back(tokens->text[tokens->sequences[i].captions[0]]);
   }
-  const torch::Tensor text = torch::stack(text_rows);
-  auto& net = const_cast<generator::GeneratorModel&>(gen.model()).network;
-  const auto& sc = gen.model().config().sample;
-  // real: the two halves of the test set against each other for FID (its noise floor)
-  Stat r1, r2, r3, fid, mm, div;
-  Stat g1, g2, g3, gfid, gmm, gdiv, mmod;
-  for (int rep = 0; rep < repeats; ++rep) {
-    train::GenerationScores real_s = train::ScoreMotions(*evaluator, real, text, real, 100 + rep);
-    std::vector<torch::Tensor> half1, half2;
-    for (size_t k = 0; k < real.size(); ++k) (k % 2 == 0 ? half1 : half2).push_back(real[k]);
-    {
-      torch::NoGradGuard no_grad;
-      real_s.fid = train::FrechetDistance(evaluator->EmbedMotion(half1), evaluator->EmbedMotion(half2));
+  // One table: the test clips asked for with `captions` (one embedding row per test clip).
+  const auto score = [&](const std::vector<torch::Tensor>& captions, const std::string& what) {
+    std::vector<torch::Tensor> retrieved;
+    std::vector<torch::Tensor> text_rows;
+    for (size_t n = 0; n < test.size(); ++n) {
+      text_rows.push_back(captions[n]);
+      // retrieval baseline: the training clip whose caption is nearest (cosine of the sentence
+      // embeddings) to this test caption
+      double best = -2;
+      int best_item = train_items[0];
+      for (int j : train_items) {
+        for (int c : tokens->sequences[j].captions) {
+          const double cos = torch::dot(tokens->text[c], text_rows.back()).item<double>();
+          if (cos > best) best = cos, best_item = j;
+        }
+      }
+      retrieved.push_back(tokens->sequences[best_item].tokens);
     }
-    r1.v.push_back(real_s.r1), r2.v.push_back(real_s.r2), r3.v.push_back(real_s.r3);
-    fid.v.push_back(real_s.fid), mm.v.push_back(real_s.mm_dist), div.v.push_back(real_s.diversity);
-    std::vector<torch::Tensor> generated;
-    for (size_t k = 0; k < test.size(); ++k) {
-      const auto& s = tokens->sequences[test[k]];
-      generator::SampleOptions o;
-      o.steps = sc.steps, o.cfg = sc.cfg, o.temperature = sc.temperature, o.top_k = sc.top_k;
-      o.seed = static_cast<uint64_t>(rep * 100003 + k);
-      generated.push_back(generator::SampleTokens(net, text[k], tokens->rigs[s.rig],
-                                                  static_cast<int>(s.tokens.size(0)), o)
-                              .to(torch::kLong));
-    }
-    const train::GenerationScores g = train::ScoreMotions(*evaluator, generated, text, real, 200 + rep);
-    g1.v.push_back(g.r1), g2.v.push_back(g.r2), g3.v.push_back(g.r3);
-    gfid.v.push_back(g.fid), gmm.v.push_back(g.mm_dist), gdiv.v.push_back(g.diversity);
-    // multimodality: 10 captions x 5 generations each, mean distance between pairs
-    double mdist = 0;
-    int pairs = 0;
-    for (size_t k = 0; k < std::min<size_t>(10, test.size()); ++k) {
-      const auto& s = tokens->sequences[test[k]];
-      std::vector<torch::Tensor> many;
-      for (int j = 0; j < 5; ++j) {
+    const torch::Tensor text = torch::stack(text_rows);
+    auto& net = const_cast<generator::GeneratorModel&>(gen.model()).network;
+    const auto& sc = gen.model().config().sample;
+    // real: the two halves of the test set against each other for FID (its noise floor)
+    Stat r1, r2, r3, fid, mm, div;
+    Stat g1, g2, g3, gfid, gmm, gdiv, mmod;
+    for (int rep = 0; rep < repeats; ++rep) {
+      train::GenerationScores real_s = train::ScoreMotions(*evaluator, real, text, real, 100 + rep);
+      std::vector<torch::Tensor> half1, half2;
+      for (size_t k = 0; k < real.size(); ++k) (k % 2 == 0 ? half1 : half2).push_back(real[k]);
+      {
+        torch::NoGradGuard no_grad;
+        real_s.fid = train::FrechetDistance(evaluator->EmbedMotion(half1), evaluator->EmbedMotion(half2));
+      }
+      r1.v.push_back(real_s.r1), r2.v.push_back(real_s.r2), r3.v.push_back(real_s.r3);
+      fid.v.push_back(real_s.fid), mm.v.push_back(real_s.mm_dist), div.v.push_back(real_s.diversity);
+      std::vector<torch::Tensor> generated;
+      for (size_t k = 0; k < test.size(); ++k) {
+        const auto& s = tokens->sequences[test[k]];
         generator::SampleOptions o;
         o.steps = sc.steps, o.cfg = sc.cfg, o.temperature = sc.temperature, o.top_k = sc.top_k;
-        o.seed = static_cast<uint64_t>(rep * 1000003 + k * 10 + j + 7);
-        many.push_back(generator::SampleTokens(net, text[k], tokens->rigs[s.rig],
-                                               static_cast<int>(s.tokens.size(0)), o).to(torch::kLong));
+        o.seed = static_cast<uint64_t>(rep * 100003 + k);
+        generated.push_back(generator::SampleTokens(net, text[k], tokens->rigs[s.rig],
+                                                    static_cast<int>(s.tokens.size(0)), o)
+                                .to(torch::kLong));
       }
-      torch::NoGradGuard no_grad;
-      const torch::Tensor e = evaluator->EmbedMotion(many);
-      for (int a = 0; a < 5; ++a) {
-        for (int b = a + 1; b < 5; ++b) mdist += (e[a] - e[b]).norm().item<double>(), ++pairs;
+      const train::GenerationScores g = train::ScoreMotions(*evaluator, generated, text, real, 200 + rep);
+      g1.v.push_back(g.r1), g2.v.push_back(g.r2), g3.v.push_back(g.r3);
+      gfid.v.push_back(g.fid), gmm.v.push_back(g.mm_dist), gdiv.v.push_back(g.diversity);
+      // multimodality: 10 captions x 5 generations each, mean distance between pairs
+      double mdist = 0;
+      int pairs = 0;
+      for (size_t k = 0; k < std::min<size_t>(10, test.size()); ++k) {
+        const auto& s = tokens->sequences[test[k]];
+        std::vector<torch::Tensor> many;
+        for (int j = 0; j < 5; ++j) {
+          generator::SampleOptions o;
+          o.steps = sc.steps, o.cfg = sc.cfg, o.temperature = sc.temperature, o.top_k = sc.top_k;
+          o.seed = static_cast<uint64_t>(rep * 1000003 + k * 10 + j + 7);
+          many.push_back(generator::SampleTokens(net, text[k], tokens->rigs[s.rig],
+                                                 static_cast<int>(s.tokens.size(0)), o).to(torch::kLong));
+        }
+        torch::NoGradGuard no_grad;
+        const torch::Tensor e = evaluator->EmbedMotion(many);
+        for (int a = 0; a < 5; ++a) {
+          for (int b = a + 1; b < 5; ++b) mdist += (e[a] - e[b]).norm().item<double>(), ++pairs;
+        }
       }
+      mmod.v.push_back(mdist / std::max(1, pairs));
     }
-    mmod.v.push_back(mdist / std::max(1, pairs));
-  }
-  const train::GenerationScores base = train::ScoreMotions(*evaluator, retrieved, text, real, 300);
-  auto ci = [&](const Stat& x, int d = 3) {
-    return F(x.mean(), d) + " ± " + F(1.96 * x.sd() / std::sqrt(static_cast<double>(x.v.size())), d);
+    const train::GenerationScores base = train::ScoreMotions(*evaluator, retrieved, text, real, 300);
+    auto ci = [&](const Stat& x, int d = 3) {
+      return F(x.mean(), d) + " ± " + F(1.96 * x.sd() / std::sqrt(static_cast<double>(x.v.size())), d);
+    };
+    md << "\nText-motion metrics on the test split (" << test.size() << " clips, " << what
+       << "), scored by the project's evaluator (contrastive; a 2-block transformer over the "
+       << "tokenizer's quantised latents and an MLP over the sentence embedding, 64-D, trained "
+       << steps << " steps on the training clips here; " << repeats << " runs, mean ± 95% interval; "
+       << "R-precision over pools of 32):\n\n"
+       << "| motion | R-precision top-1 | top-2 | top-3 | FID | MM-Dist | diversity | multimodality |\n"
+       << "|---|---|---|---|---|---|---|---|\n"
+       << "| real test motion | " << ci(r1) << " | " << ci(r2) << " | " << ci(r3) << " | " << ci(fid)
+       << " (half vs half) | " << ci(mm) << " | " << ci(div) << " | - |\n"
+       << "| generator | " << ci(g1) << " | " << ci(g2) << " | " << ci(g3) << " | " << ci(gfid)
+       << " | " << ci(gmm) << " | " << ci(gdiv) << " | " << ci(mmod) << " |\n"
+       << "| retrieval baseline (training clip of the nearest caption) | " << F(base.r1, 3) << " | "
+       << F(base.r2, 3) << " | " << F(base.r3, 3) << " | " << F(base.fid, 3) << " | "
+       << F(base.mm_dist, 3) << " | " << F(base.diversity, 3) << " | - |\n";
   };
-  md << "\nText-motion metrics on the test split (" << test.size() << " clips, each with its first "
-     << "caption), scored by the project's evaluator (contrastive; a 2-block transformer over the "
-     << "tokenizer's quantised latents and an MLP over the sentence embedding, 64-D, trained "
-     << steps << " steps on the training clips here; " << repeats << " runs, mean ± 95% interval; "
-     << "R-precision over pools of 32):\n\n"
-     << "| motion | R-precision top-1 | top-2 | top-3 | FID | MM-Dist | diversity | multimodality |\n"
-     << "|---|---|---|---|---|---|---|---|\n"
-     << "| real test motion | " << ci(r1) << " | " << ci(r2) << " | " << ci(r3) << " | " << ci(fid)
-     << " (half vs half) | " << ci(mm) << " | " << ci(div) << " | - |\n"
-     << "| generator | " << ci(g1) << " | " << ci(g2) << " | " << ci(g3) << " | " << ci(gfid)
-     << " | " << ci(gmm) << " | " << ci(gdiv) << " | " << ci(mmod) << " |\n"
-     << "| retrieval baseline (training clip of the nearest caption) | " << F(base.r1, 3) << " | "
-     << F(base.r2, 3) << " | " << F(base.r3, 3) << " | " << F(base.fid, 3) << " | "
-     << F(base.mm_dist, 3) << " | " << F(base.diversity, 3) << " | - |\n";
+  score(first_captions, "each with its first caption");
+  if (!paraphrases_path.empty()) {
+    auto paraphrases = ReadParaphrases(paraphrases_path);
+    if (!paraphrases.ok()) return paraphrases.status();
+    std::vector<std::string> texts;
+    for (int i : test) {
+      const auto found = paraphrases->find(tokens->sequences[i].file);
+      if (found == paraphrases->end()) {
+        return Status::Error(paraphrases_path + ": no paraphrase of the test clip " + tokens->sequences[i].file);
+      }
+      texts.push_back(found->second);
+    }
+    auto embedded = encoder->Embed(texts);
+    if (!embedded.ok()) return embedded.status().WithPrefix(paraphrases_path);
+    const torch::Tensor rows = torch::tensor(*embedded).view({static_cast<int64_t>(texts.size()), -1});
+    std::vector<torch::Tensor> paraphrased;
+    for (int64_t k = 0; k < rows.size(0); ++k) paraphrased.push_back(rows[k]);
+    score(paraphrased, "each asked for with its hand-written paraphrase from " + paraphrases_path +
+                           "; the evaluator and the retrieval baseline see the paraphrase too");
+  }
   std::istringstream lines(log.str());
   std::string last, line;
   while (std::getline(lines, line)) last = line;
@@ -193,6 +242,7 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
       {"--repeats", "", "N", "generation runs for the metrics' confidence intervals (default 3)"},
       {"--evaluator-steps", "", "N", "training steps of the evaluator (default 1500)"},
       {"--cache", "", "FILE", "feature cache of the manifest's train and test clips"},
+      {"--paraphrases", "", "FILE", "with --metrics, also the test clips asked for in these words (JSONL)"},
   };
   auto p = ParseArgs(args, 2, specs);
   if (!p.ok()) {
@@ -362,7 +412,8 @@ int RunEvalGenerator(const std::vector<std::string>& args) {
       std::cerr << who << ": --repeats and --evaluator-steps need positive integers\n";
       return kExitUsage;
     }
-    Status s = Metrics(**codec, **gen, encoder->get(), p->Get("--cache"), repeats, steps, md);
+    Status s = Metrics(**codec, **gen, encoder->get(), p->Get("--cache"), repeats, steps,
+                       p->Get("--paraphrases"), md);
     if (!s.ok()) {
       std::cerr << who << ": " << s.message() << "\n";
       return kExitInput;

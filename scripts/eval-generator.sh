@@ -3,7 +3,8 @@
 # probes on a human, a fox and the zero-shot wolf over 8 seeds; text -> BVH speed per stage),
 # the generated clips of seed 0 as a contact sheet and a video, and the root travel that the
 # data path gives in-place creature loops (source loop | with root travel | generated).
-# With METRICS=1 it also trains the text-motion evaluator and scores the test split
+# With METRICS=1 it also trains the text-motion evaluator and scores the test split (its
+# captions, then the hand-written paraphrases of bench/plain_language/paraphrased_test.jsonl)
 # (R-precision, FID, MM-Dist, diversity, multimodality; about 10 minutes on 2 cores).
 #   [METRICS=1] bash scripts/eval-generator.sh [GENERATOR] [TOKENIZER]   (ANYRIG_BUILD_DIR: the build folder, default build)
 set -euo pipefail
@@ -18,7 +19,7 @@ mkdir -p "$OUT"
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
 EXTRA=()
-if [ "${METRICS:-0}" = 1 ]; then EXTRA=(--metrics --repeats 3); fi
+if [ "${METRICS:-0}" = 1 ]; then EXTRA=(--metrics --repeats 3 --paraphrases bench/plain_language/paraphrased_test.jsonl); fi
 "$A" eval generator --model "$GEN" --tokenizer "$TOK" --seeds 8 --out-dir "$OUT" -o "$TMP/probes.md" "${EXTRA[@]}" > /dev/null
 "$A" render "$OUT"/human_walks.bvh "$OUT"/human_runs.bvh "$OUT"/human_stands.bvh \
   "$OUT"/human_jumps.bvh "$OUT"/human_raises_right_hand.bvh "$OUT"/human_strolls.bvh \
