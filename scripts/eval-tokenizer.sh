@@ -31,7 +31,7 @@ trap 'rm -rf "$TMP"' EXIT
   echo
   echo "## test split (held-out takes of trained rigs)"
   echo; cat "$TMP/test.md"; echo
-  echo "## zeroshot split (wolf, stag, velociraptor, spider: never trained on)"
+  echo "## zeroshot split (never-trained species: wolf, stag, velociraptor, spider, dragon, eagle, zebra, a two-legged robot)"
   echo; cat "$TMP/zeroshot.md"; echo
   echo "## cross split (CMU rigs, never trained on)"
   echo; cat "$TMP/cross.md"; echo
