@@ -13,6 +13,7 @@
 #include "app/cli_args.h"
 #include "app/eval_generator.h"
 #include "pipeline/motion_codec.h"
+#include "pipeline/models.h"
 #include "pipeline/motion_generator.h"
 #include "skeleton/file_io.h"
 #include "text/sentence_encoder.h"
@@ -93,20 +94,15 @@ int RunEvalPrompts(const std::vector<std::string>& args) {
     return kExitInput;
   }
   text::SetTorchThreads(threads);
-  auto encoder = text::SentenceEncoder::Load(text::DefaultWeightsPath());
-  if (!encoder.ok()) {
-    std::cerr << "anyrig eval prompts: " << encoder.status().message() << "\n";
+  auto models = pipeline::LoadModels(p->Get("--tokenizer"), p->Get("--generator"));
+  if (!models.ok()) {
+    std::cerr << "anyrig eval prompts: " << models.status().message() << "\n";
     return kExitInput;
   }
-  auto codec = pipeline::MotionCodec::Load(p->Get("--tokenizer", pipeline::DefaultTokenizerPath()), encoder->get());
-  if (!codec.ok()) {
-    std::cerr << "anyrig eval prompts: " << codec.status().message() << "\n";
-    return kExitInput;
-  }
-  auto gen = pipeline::MotionGenerator::Load(p->Get("--generator", generator::DefaultGeneratorPath()),
-                                             codec->get(), encoder->get());
-  if (!gen.ok()) {
-    std::cerr << "anyrig eval prompts: " << gen.status().message() << "\n";
+  pipeline::MotionCodec* codec = models->codec.get();
+  pipeline::MotionGenerator* gen = models->generator.get();
+  if (gen == nullptr) {
+    std::cerr << "anyrig eval prompts: " << models->generator_status.message() << "\n";
     return kExitInput;
   }
   // The rigs, each prepared once.
@@ -115,7 +111,7 @@ int RunEvalPrompts(const std::vector<std::string>& args) {
   std::vector<std::string> rig_order;
   for (const auto& [kind, files] : rig_files) {
     for (const std::string& file : files) {
-      auto rig = (*codec)->PrepareRig(file);
+      auto rig = codec->PrepareRig(file);
       if (!rig.ok()) {
         std::cerr << "anyrig eval prompts: " << rig.status().message() << "\n";
         return kExitInput;
@@ -138,11 +134,11 @@ int RunEvalPrompts(const std::vector<std::string>& args) {
         request.text = pc.prompt;
         request.seed = static_cast<uint64_t>(seed);
         request.seconds = seconds;
-        auto out = (*gen)->Generate(request, rigs.at(name));
+        auto out = gen->Generate(request, rigs.at(name));
         if (seconds <= 0 && out.ok() && out->seconds < 3) {
           // the estimate, but long enough for a turn or a sit to show
           request.seconds = 3;
-          out = (*gen)->Generate(request, rigs.at(name));
+          out = gen->Generate(request, rigs.at(name));
         }
         auto measured = out.ok() ? train::MeasureMotion(rigs.at(name), out->motion)
                                  : Result<train::MotionProbe>(out.status());

@@ -17,6 +17,7 @@
 #include "app/cli_args.h"
 #include "app/eval_generator.h"
 #include "pipeline/motion_codec.h"
+#include "pipeline/models.h"
 #include "pipeline/motion_generator.h"
 #include "skeleton/bvh.h"
 #include "skeleton/file_io.h"
@@ -164,19 +165,14 @@ int RunEvalRigs(const std::vector<std::string>& args) {
     return kExitInput;
   }
   text::SetTorchThreads(threads);
-  auto encoder = text::SentenceEncoder::Load(text::DefaultWeightsPath());
-  if (!encoder.ok()) {
-    std::cerr << "anyrig eval rigs: " << encoder.status().message() << "\n";
+  auto models = pipeline::LoadModels(p->Get("--tokenizer"), p->Get("--generator"));
+  if (!models.ok()) {
+    std::cerr << "anyrig eval rigs: " << models.status().message() << "\n";
     return kExitInput;
   }
-  auto codec = pipeline::MotionCodec::Load(p->Get("--tokenizer", pipeline::DefaultTokenizerPath()), encoder->get());
-  if (!codec.ok()) {
-    std::cerr << "anyrig eval rigs: " << codec.status().message() << "\n";
-    return kExitInput;
-  }
-  auto gen = pipeline::MotionGenerator::Load(p->Get("--generator", generator::DefaultGeneratorPath()),
-                                             codec->get(), encoder->get());
-  if (!gen.ok()) std::cerr << "anyrig eval rigs: no generated walks: " << gen.status().message() << "\n";
+  pipeline::MotionCodec* codec = models->codec.get();
+  pipeline::MotionGenerator* gen = models->generator.get();
+  if (gen == nullptr) std::cerr << "anyrig eval rigs: no generated walks: " << models->generator_status.message() << "\n";
 
   std::ostringstream table;
   table << "| file | kind | joints | frames | fps | reference, up | recon %h | mean pose %h | ratio | "
@@ -189,7 +185,7 @@ int RunEvalRigs(const std::vector<std::string>& args) {
   for (const Entry& e : *list) {
     const std::string name = std::filesystem::path(e.file).filename().string();
     std::cerr << "eval rigs: " << name << "\n";
-    auto clip = (*codec)->PrepareClip(e.file);
+    auto clip = codec->PrepareClip(e.file);
     if (!clip.ok()) {
       table << "| " << name << " | " << e.kind << " | error: " << clip.status().message() << " ||||||||||||\n";
       continue;
@@ -198,7 +194,7 @@ int RunEvalRigs(const std::vector<std::string>& args) {
     const Skeleton& s = rig.source;
     const Motion& truth = clip->source_motion;
     const double h = rig.canonical.height;
-    auto recon = (*codec)->Reconstruct(*clip);
+    auto recon = codec->Reconstruct(*clip);
     // Pose error (root-relative, heading kept) against the mean pose; the world error with the
     // integrated path beside it.
     const double recon_error = recon.ok() ? 100 * train::MeanWorldError(s, truth, *recon, h, true) : NAN;
@@ -209,21 +205,21 @@ int RunEvalRigs(const std::vector<std::string>& args) {
     const double mean_error = 100 * train::MeanWorldError(s, truth, train::MeanPoseMotion(s, truth), h, true);
     const train::RigVariant variant = train::MakeProportionVariant(s, truth, 1.25, 0.85, 1.1);
     double retarget = NAN;
-    auto target = (*codec)->PrepareRig(variant.skeleton, variant.motion, name + " variant");
+    auto target = codec->PrepareRig(variant.skeleton, variant.motion, name + " variant");
     if (target.ok()) {
-      auto moved = (*codec)->Retarget(*clip, *target);
+      auto moved = codec->Retarget(*clip, *target);
       if (moved.ok()) retarget = train::RetargetError(variant.skeleton, variant.motion, *moved, target->canonical.height);
     }
     const double copied = train::RetargetError(variant.skeleton, variant.motion, variant.motion, h);
     double hang = NAN, gap = NAN;
     const double clip_hang = ArmHang(e, rig, truth), clip_gap = GroundGap(rig, truth);
-    if (gen.ok()) {
+    if (gen != nullptr) {
       pipeline::GenerateRequest request;
       request.text = e.prompt;
       request.seconds = seconds;
       request.seed = 1;
       request.fps = truth.fps;
-      auto out = (*gen)->Generate(request, rig);
+      auto out = gen->Generate(request, rig);
       if (out.ok()) {
         if (!bvh_dir.empty()) WriteBvhFile(bvh_dir + "/" + stem + ".walk.bvh", s, out->motion);
         hang = ArmHang(e, rig, out->motion);

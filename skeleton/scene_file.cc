@@ -321,6 +321,25 @@ std::string UpNote(const aiScene* scene, const std::string& path) {
   return note.str();
 }
 
+// A character file opened: the scene, its armature and the armature as a BVH rig.
+struct Opened {
+  Loaded loaded;
+  Armature armature;
+  Skeleton skeleton;
+};
+
+Result<Opened> Open(const std::string& path) {
+  auto loaded = Load(path);
+  if (!loaded.ok()) return loaded.status();
+  auto armature = FindArmature(loaded->scene, path);
+  if (!armature.ok()) return armature.status();
+  Opened o{std::move(loaded).value(), std::move(armature).value(), Skeleton{}};
+  o.skeleton = BindSkeleton(o.armature);
+  Status valid = o.skeleton.Validate();
+  if (!valid.ok()) return valid.WithPrefix(path);
+  return o;
+}
+
 }  // namespace
 
 bool IsSceneFile(const std::string& path) {
@@ -329,15 +348,11 @@ bool IsSceneFile(const std::string& path) {
 }
 
 Result<SceneFile> ReadSceneFile(const std::string& path) {
-  auto loaded = Load(path);
-  if (!loaded.ok()) return loaded.status();
-  const aiScene* scene = loaded->scene;
-  auto armature = FindArmature(scene, path);
-  if (!armature.ok()) return armature.status();
+  auto opened = Open(path);
+  if (!opened.ok()) return opened.status();
+  const aiScene* scene = opened->loaded.scene;
   SceneFile out;
-  out.skeleton = BindSkeleton(*armature);
-  Status valid = out.skeleton.Validate();
-  if (!valid.ok()) return valid.WithPrefix(path);
+  out.skeleton = opened->skeleton;
   out.meshes = static_cast<int>(scene->mNumMeshes);
   for (unsigned m = 0; m < scene->mNumMeshes; ++m) out.skinned_meshes += scene->mMeshes[m]->mNumBones > 0;
   out.materials = static_cast<int>(scene->mNumMaterials);
@@ -357,15 +372,11 @@ Result<BvhFile> ReadMotionFile(const std::string& path, const std::string& clip,
     if (!clip.empty()) return Status::Error(path + ": --clip names a clip of a character file (.glb, .gltf, .fbx, .dae)");
     return ReadBvhFile(path);
   }
-  auto loaded = Load(path);
-  if (!loaded.ok()) return loaded.status();
-  const aiScene* scene = loaded->scene;
-  auto armature = FindArmature(scene, path);
-  if (!armature.ok()) return armature.status();
+  auto opened = Open(path);
+  if (!opened.ok()) return opened.status();
+  const aiScene* scene = opened->loaded.scene;
   BvhFile out;
-  out.skeleton = BindSkeleton(*armature);
-  Status valid = out.skeleton.Validate();
-  if (!valid.ok()) return valid.WithPrefix(path);
+  out.skeleton = opened->skeleton;
   if (scene->mNumAnimations == 0) {
     if (!clip.empty()) return Status::Error(path + ": has no animation clips (asked for '" + clip + "')");
     if (chosen != nullptr) *chosen = path + ": no animation clips: the rig in its bind pose";
@@ -396,7 +407,7 @@ Result<BvhFile> ReadMotionFile(const std::string& path, const std::string& clip,
   for (unsigned c = 0; c < anim->mNumChannels; ++c) {
     if (const aiNode* n = scene->mRootNode->FindNode(anim->mChannels[c]->mNodeName)) channels[n] = anim->mChannels[c];
   }
-  const Armature& a = *armature;
+  const Armature& a = opened->armature;
   Skeleton& s = out.skeleton;
   const int J = s.num_joints();
   Motion m;
@@ -437,12 +448,10 @@ Result<BvhFile> ReadMotionFile(const std::string& path, const std::string& clip,
 }
 
 Result<std::vector<NodeTrack>> SceneNodeTracks(const std::string& path, const Motion& motion) {
-  auto loaded = Load(path);
-  if (!loaded.ok()) return loaded.status();
-  auto armature = FindArmature(loaded->scene, path);
-  if (!armature.ok()) return armature.status();
-  const Armature& a = *armature;
-  const Skeleton s = BindSkeleton(a);
+  auto opened = Open(path);
+  if (!opened.ok()) return opened.status();
+  const Armature& a = opened->armature;
+  const Skeleton& s = opened->skeleton;
   const int J = s.num_joints();
   if (motion.num_joints != J || motion.num_frames < 1) {
     return Status::Error(path + ": the motion (" + std::to_string(motion.num_joints) +
