@@ -1,5 +1,6 @@
 // `anyrig generate`: text -> motion on any rig with the shipped (or given) generator and its
 // tokenizer. One prompt from the options, or many from a file (--prompts).
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -48,6 +49,7 @@ std::vector<OptionSpec> Options() {
       {"--tokenizer", "", "MODEL", "its tokenizer (default " + anyrig::pipeline::DefaultTokenizerPath() + ")"},
       {"--threads", "", "T", "LibTorch threads (default 2)"},
       {"--profiles", "", "DIR", "rig profiles (default " + anyrig::pipeline::DefaultProfilesDir() + ")"},
+      {"--verbose", "", "", "also print how long loading each model and preparing each rig took"},
   };
 }
 
@@ -210,7 +212,12 @@ int RunGenerate(const std::vector<std::string>& args) {
     threads = static_cast<int>(value);
   }
   anyrig::text::SetTorchThreads(threads);
+  const bool verbose = p.Has("--verbose");
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  auto clock = Clock::now();
   auto encoder = anyrig::text::SentenceEncoder::Load(anyrig::text::DefaultWeightsPath());
+  const double encoder_seconds = since(clock);
   if (!encoder.ok()) {
     std::cerr << who << ": sentence encoder: " << encoder.status().message() << "\n";
     return kExitInput;
@@ -222,14 +229,22 @@ int RunGenerate(const std::vector<std::string>& args) {
     std::cerr << who << ": " << codec.status().message() << "\n";
     return kExitInput;
   }
+  const double tokenizer_seconds = since(clock) - encoder_seconds;
   auto generator = anyrig::pipeline::MotionGenerator::Load(
       p.Get("--model", anyrig::generator::DefaultGeneratorPath()), codec->get(), encoder->get());
   if (!generator.ok()) {
     std::cerr << who << ": " << generator.status().message() << "\n";
     return kExitInput;
   }
+  if (verbose) {
+    // The program's own start (loading LibTorch's libraries) comes before this and is not in it.
+    std::cerr << "loaded the models in " << since(clock) << " s: sentence encoder " << encoder_seconds
+              << " s, tokenizer " << tokenizer_seconds << " s, generator "
+              << since(clock) - encoder_seconds - tokenizer_seconds << " s\n";
+  }
   int failures = 0;
   for (const Prompt& prompt : prompts) {
+    const auto rig_clock = Clock::now();
     std::string note;
     auto bvh = anyrig::ReadMotionFile(prompt.rig, "", &note);
     if (bvh.ok() && anyrig::IsSceneFile(prompt.rig)) std::cerr << note << "\n";
@@ -245,6 +260,7 @@ int RunGenerate(const std::vector<std::string>& args) {
       ++failures;
       continue;
     }
+    if (verbose) std::cerr << "read and prepared the rig " << prompt.rig << " in " << since(rig_clock) << " s\n";
     anyrig::pipeline::GenerateRequest request = base;
     request.text = prompt.text;
     request.seconds = prompt.seconds;
