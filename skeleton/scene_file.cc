@@ -215,11 +215,22 @@ double KeyRate(const aiAnimation* anim) {
   return std::abs(rate - whole) < 0.01 * rate ? whole : rate;
 }
 
+// The keys around tick `t` and how far between them it lies (clamped at both ends).
 template <typename Key>
-size_t KeyAt(const Key* keys, unsigned n, double t) {
+std::pair<const Key*, const Key*> Around(const Key* keys, unsigned n, double t, double* u) {
   size_t k = 0;
   while (k + 1 < n && keys[k + 1].mTime <= t) ++k;
-  return k;
+  const Key& a = keys[k];
+  const Key& b = keys[std::min<size_t>(k + 1, n - 1)];
+  *u = b.mTime > a.mTime ? std::clamp((t - a.mTime) / (b.mTime - a.mTime), 0.0, 1.0) : 0.0;
+  return {&a, &b};
+}
+
+Eigen::Vector3d LerpKeys(const aiVectorKey* keys, unsigned n, double t) {
+  double u = 0;
+  const auto [a, b] = Around(keys, n, t, &u);
+  return (1 - u) * Eigen::Vector3d(a->mValue.x, a->mValue.y, a->mValue.z) +
+         u * Eigen::Vector3d(b->mValue.x, b->mValue.y, b->mValue.z);
 }
 
 // A channel's local transform at tick `t` (keys interpolated; before the first key the first).
@@ -229,31 +240,15 @@ Eigen::Matrix4d SampleChannel(const aiNodeAnim* ch, double t, const Eigen::Matri
   Eigen::Vector3d scale(fallback.block<3, 1>(0, 0).norm(), fallback.block<3, 1>(0, 1).norm(),
                         fallback.block<3, 1>(0, 2).norm());
   Eigen::Quaterniond rotation(RotationOf(fallback));
-  if (ch->mNumPositionKeys > 0) {
-    const size_t k = KeyAt(ch->mPositionKeys, ch->mNumPositionKeys, t);
-    const aiVectorKey& a = ch->mPositionKeys[k];
-    const aiVectorKey& b = ch->mPositionKeys[std::min<size_t>(k + 1, ch->mNumPositionKeys - 1)];
-    const double u = b.mTime > a.mTime ? std::clamp((t - a.mTime) / (b.mTime - a.mTime), 0.0, 1.0) : 0.0;
-    position = (1 - u) * Eigen::Vector3d(a.mValue.x, a.mValue.y, a.mValue.z) +
-               u * Eigen::Vector3d(b.mValue.x, b.mValue.y, b.mValue.z);
-  }
+  if (ch->mNumPositionKeys > 0) position = LerpKeys(ch->mPositionKeys, ch->mNumPositionKeys, t);
   if (ch->mNumRotationKeys > 0) {
-    const size_t k = KeyAt(ch->mRotationKeys, ch->mNumRotationKeys, t);
-    const aiQuatKey& a = ch->mRotationKeys[k];
-    const aiQuatKey& b = ch->mRotationKeys[std::min<size_t>(k + 1, ch->mNumRotationKeys - 1)];
-    const double u = b.mTime > a.mTime ? std::clamp((t - a.mTime) / (b.mTime - a.mTime), 0.0, 1.0) : 0.0;
-    const Eigen::Quaterniond qa(a.mValue.w, a.mValue.x, a.mValue.y, a.mValue.z);
-    const Eigen::Quaterniond qb(b.mValue.w, b.mValue.x, b.mValue.y, b.mValue.z);
+    double u = 0;
+    const auto [a, b] = Around(ch->mRotationKeys, ch->mNumRotationKeys, t, &u);
+    const Eigen::Quaterniond qa(a->mValue.w, a->mValue.x, a->mValue.y, a->mValue.z);
+    const Eigen::Quaterniond qb(b->mValue.w, b->mValue.x, b->mValue.y, b->mValue.z);
     rotation = qa.normalized().slerp(u, qb.normalized());
   }
-  if (ch->mNumScalingKeys > 0) {
-    const size_t k = KeyAt(ch->mScalingKeys, ch->mNumScalingKeys, t);
-    const aiVectorKey& a = ch->mScalingKeys[k];
-    const aiVectorKey& b = ch->mScalingKeys[std::min<size_t>(k + 1, ch->mNumScalingKeys - 1)];
-    const double u = b.mTime > a.mTime ? std::clamp((t - a.mTime) / (b.mTime - a.mTime), 0.0, 1.0) : 0.0;
-    scale = (1 - u) * Eigen::Vector3d(a.mValue.x, a.mValue.y, a.mValue.z) +
-            u * Eigen::Vector3d(b.mValue.x, b.mValue.y, b.mValue.z);
-  }
+  if (ch->mNumScalingKeys > 0) scale = LerpKeys(ch->mScalingKeys, ch->mNumScalingKeys, t);
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
   m.topLeftCorner<3, 3>() = rotation.toRotationMatrix() * scale.asDiagonal();
   m.block<3, 1>(0, 3) = position;
