@@ -14,7 +14,7 @@ SECONDS_EACH="${1:-60}"
 shift || true
 TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=(bvh_fuzz rig_profile_fuzz descriptions_fuzz manifest_fuzz config_fuzz
-                                     model_fuzz tokens_fuzz)
+                                     scene_fuzz model_fuzz tokens_fuzz)
 B=build-fuzz
 if [ "${FUZZ_NO_BUILD:-0}" != 1 ]; then
   cmake -S . -B "$B" -DANYRIG_FUZZ=ON -DANYRIG_BUILD_TESTS=OFF \
@@ -60,6 +60,7 @@ seed() {  # target folder
     descriptions_fuzz) cp configs/describer/*.yaml "$2/" 2>/dev/null || true
       find results -name '*.yaml' 2>/dev/null | head -20 | while read -r f; do cp "$f" "$2/"; done || true ;;
     manifest_fuzz) head -40 "$DATA/manifest.jsonl" | split -l 4 - "$2/manifest_" ;;
+    scene_fuzz) cp examples/characters/*.glb "$2/"; cp tests/fuzz/regressions/scene_fuzz/* "$2/" 2>/dev/null || true ;;
     config_fuzz) for f in configs/tokenizer/*.yaml configs/generator/*.yaml; do
         cp "$f" "$2/$(echo "$f" | tr '/' '_')"; done ;;
     model_fuzz|tokens_fuzz) h5_seeds "$2" "$1" ;;
@@ -74,8 +75,12 @@ for t in "${TARGETS[@]}"; do
   echo "== $t: $SECONDS_EACH s from $(ls "$corpus" | wc -l) inputs"
   max_len=65536
   [ "$t" != model_fuzz ] || max_len=1048576  # a tiny checkpoint is 1 MB
-  if ! "$B/tests/fuzz/$t" -max_total_time="$SECONDS_EACH" -rss_limit_mb=2048 -timeout=10 \
-      -max_len="$max_len" -artifact_prefix="$findings/" -print_final_stats=1 "$corpus" \
+  extra=() asan="${ASAN_OPTIONS:-}"
+  # the example character is 590 kB; Debian's assimp 5.2 leaks inside its own glTF parser on
+  # some damaged files (found 2026-12-19, not our code), so leaks are not checked here
+  [ "$t" != scene_fuzz ] || { max_len=1048576; extra=(-detect_leaks=0); asan="detect_leaks=0"; }
+  if ! ASAN_OPTIONS="$asan" "$B/tests/fuzz/$t" -max_total_time="$SECONDS_EACH" -rss_limit_mb=2048 -timeout=10 \
+      -max_len="$max_len" "${extra[@]}" -artifact_prefix="$findings/" -print_final_stats=1 "$corpus" \
       > "$findings/log.txt" 2>&1; then
     echo "   FOUND: $(ls "$findings" | grep -v log.txt | head -3 || true) (log: $findings/log.txt)"
     status=1

@@ -2,7 +2,7 @@
 # -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang; then scripts/fuzz.sh runs each one.
 # Our code is built with ASan + UBSan and coverage (LibTorch and libhdf5 are Debian's, without).
 # -DANYRIG_WITH_TORCH=OFF leaves out the HDF5 loaders' targets (model_fuzz, tokens_fuzz).
-foreach(target bvh_fuzz rig_profile_fuzz descriptions_fuzz manifest_fuzz config_fuzz)
+foreach(target bvh_fuzz rig_profile_fuzz descriptions_fuzz manifest_fuzz config_fuzz scene_fuzz)
   add_executable(${target} ${target}.cc)
   target_link_libraries(${target} PRIVATE anyrig_skeleton)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
