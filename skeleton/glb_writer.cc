@@ -1,6 +1,5 @@
 #include "skeleton/glb_writer.h"
 
-#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -150,14 +149,8 @@ Status WriteGlbWithAnimation(const std::string& in_glb, const std::string& out_g
 
 Status WriteMotionFile(const std::string& out, const std::string& rig_path, const Skeleton& skeleton,
                        const Motion& motion, const std::string& name) {
-  const auto ends_with = [](const std::string& s, const std::string& tail) {
-    if (s.size() < tail.size()) return false;
-    std::string end = s.substr(s.size() - tail.size());
-    for (char& c : end) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    return end == tail;
-  };
-  if (!ends_with(out, ".glb")) return WriteBvhFile(out, skeleton, motion);
-  if (!ends_with(rig_path, ".glb")) {
+  if (!IsGlbFile(out)) return WriteBvhFile(out, skeleton, motion);
+  if (!IsGlbFile(rig_path)) {
     return Status::Error(out + ": a .glb output copies a .glb character, and the rig " + rig_path +
                          " is not one (write a .bvh instead)");
   }

@@ -342,6 +342,8 @@ bool IsSceneFile(const std::string& path) {
   return ext == ".glb" || ext == ".gltf" || ext == ".fbx" || ext == ".dae";
 }
 
+bool IsGlbFile(const std::string& path) { return Extension(path) == ".glb"; }
+
 Result<SceneFile> ReadSceneFile(const std::string& path) {
   auto opened = Open(path);
   if (!opened.ok()) return opened.status();
@@ -457,6 +459,12 @@ Result<std::vector<NodeTrack>> SceneNodeTracks(const std::string& path, const Mo
   const WorldMotion w = ForwardKinematics(s, motion);
   std::vector<NodeTrack> tracks(J);
   for (int j = 0; j < J; ++j) tracks[j].node = a.nodes[j]->mName.C_Str();
+  // the world transform above each joint whose parent node is no joint (static)
+  std::vector<Eigen::Matrix4d> above_static(J, Eigen::Matrix4d::Identity());
+  for (int j = 0; j < J; ++j) {
+    const aiNode* parent = a.nodes[j]->mParent;
+    if (parent != nullptr && !joint_of.count(parent)) above_static[j] = DefaultGlobal(parent);
+  }
   std::vector<Eigen::Matrix4d> g(J);
   for (int t = 0; t < motion.num_frames; ++t) {
     for (int j = 0; j < J; ++j) {
@@ -464,10 +472,8 @@ Result<std::vector<NodeTrack>> SceneNodeTracks(const std::string& path, const Mo
       g[j] = Eigen::Matrix4d::Identity();
       g[j].topLeftCorner<3, 3>() = w.rotation(t, j).toRotationMatrix() * a.bind[j].topLeftCorner<3, 3>();
       g[j].block<3, 1>(0, 3) = w.position(t, j);
-      const aiNode* parent = a.nodes[j]->mParent;
-      const auto pj = joint_of.find(parent);
-      const Eigen::Matrix4d above =
-          pj != joint_of.end() ? g[pj->second] : (parent != nullptr ? DefaultGlobal(parent) : Eigen::Matrix4d::Identity());
+      const auto pj = joint_of.find(a.nodes[j]->mParent);
+      const Eigen::Matrix4d& above = pj != joint_of.end() ? g[pj->second] : above_static[j];
       const Eigen::Matrix4d local = above.inverse() * g[j];
       const Eigen::Matrix3d m = local.topLeftCorner<3, 3>();
       const Eigen::Vector3d scale(m.col(0).norm(), m.col(1).norm(), m.col(2).norm());

@@ -44,6 +44,8 @@ struct SceneFile {
 
 // True for the extensions ReadSceneFile takes (.glb .gltf .fbx .dae, any case).
 bool IsSceneFile(const std::string& path);
+// True for a binary glTF path (.glb, any case), the one kind of character file written back.
+bool IsGlbFile(const std::string& path);
 
 // Reads the armature and the list of clips. Errors name the file: unreadable or corrupt,
 // no armature (a mesh without bones, a file without nodes that animate).

@@ -16,26 +16,17 @@ std::string Lower(std::string s) {
   return s;
 }
 
-// The (left, right) side pair whose names say hand, else wrist; (-1, -1) when there is none.
-std::pair<int, int> HandPair(const Skeleton& s) {
-  for (const char* word : {"hand", "wrist"}) {
-    for (const auto& [l, r] : FindSidePairs(s)) {
+// The first (left, right) side pair whose names hold a word of `words` (tried in order) and
+// none of `unless`; (-1, -1) when there is none.
+std::pair<int, int> NamedSidePair(const Skeleton& s, std::initializer_list<const char*> words,
+                                  std::initializer_list<const char*> unless) {
+  const auto pairs = FindSidePairs(s);
+  for (const char* word : words) {
+    for (const auto& [l, r] : pairs) {
       const std::string n = Lower(s.names[l]);
-      if (n.find(word) != std::string::npos && n.find("thumb") == std::string::npos &&
-          n.find("index") == std::string::npos && n.find("finger") == std::string::npos) {
-        return {l, r};
-      }
-    }
-  }
-  return {-1, -1};
-}
-
-// The (left, right) side pair whose names say foot, else ankle, else toe; (-1, -1) when none.
-std::pair<int, int> FootPair(const Skeleton& s) {
-  for (const char* word : {"foot", "ankle", "toe"}) {
-    for (const auto& [l, r] : FindSidePairs(s)) {
-      const std::string n = Lower(s.names[l]);
-      if (n.find(word) != std::string::npos && n.find("index") == std::string::npos) return {l, r};
+      bool excluded = false;
+      for (const char* u : unless) excluded = excluded || n.find(u) != std::string::npos;
+      if (n.find(word) != std::string::npos && !excluded) return {l, r};
     }
   }
   return {-1, -1};
@@ -86,7 +77,7 @@ Result<MotionProbe> MeasureMotion(const pipeline::PreparedRig& rig, const Motion
   std::vector<double> sorted = heights;
   std::nth_element(sorted.begin(), sorted.begin() + T / 2, sorted.end());
   p.root_lift = *std::max_element(heights.begin(), heights.end()) - sorted[T / 2];
-  const auto [left, right] = HandPair(s);
+  const auto [left, right] = NamedSidePair(s, {"hand", "wrist"}, {"thumb", "index", "finger"});
   auto lift = [&](int j) {
     double top = w.position(0, j).y();
     for (int t = 0; t < T; ++t) top = std::max(top, w.position(t, j).y());
@@ -96,7 +87,7 @@ Result<MotionProbe> MeasureMotion(const pipeline::PreparedRig& rig, const Motion
     p.left_hand_lift = lift(left);
     p.right_hand_lift = lift(right);
   }
-  const auto [left_foot, right_foot] = FootPair(s);
+  const auto [left_foot, right_foot] = NamedSidePair(s, {"foot", "ankle", "toe"}, {"index"});
   if (left_foot >= 0) {
     p.left_foot_lift = lift(left_foot);
     p.right_foot_lift = lift(right_foot);

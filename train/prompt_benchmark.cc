@@ -33,7 +33,7 @@ std::string F(double v, int digits = 2) {
 }
 
 // A side check: the named limb's lift against the other's.
-PromptVerdict Side(const PromptCase& c, const PromptRun& r, double left, double right,
+PromptVerdict Side(const PromptCase& c, double left, double right,
                    const std::string& limb) {
   PromptVerdict v;
   if (left < 0 || right < 0) {
@@ -44,7 +44,6 @@ PromptVerdict Side(const PromptCase& c, const PromptRun& r, double left, double 
   const double named = want_left ? left : right, other = want_left ? right : left;
   v.passed = named > 0.05 && other * 3 < named;
   v.measured = "left " + limb + " " + F(left) + " h, right " + F(right) + " h";
-  (void)r;
   return v;
 }
 
@@ -105,9 +104,9 @@ std::vector<PromptVerdict> ScorePrompts(const std::vector<PromptCase>& cases,
     const MotionProbe& p = r.probe;
     PromptVerdict v;
     if (c.check == "hand_side") {
-      v = Side(c, r, p.left_hand_lift, p.right_hand_lift, "hand");
+      v = Side(c, p.left_hand_lift, p.right_hand_lift, "hand");
     } else if (c.check == "foot_side") {
-      v = Side(c, r, p.left_foot_lift, p.right_foot_lift, "foot");
+      v = Side(c, p.left_foot_lift, p.right_foot_lift, "foot");
     } else if (c.check == "turn_side") {
       v.passed = c.expect == "left" ? p.heading_change > 45 : p.heading_change < -45;
       v.measured = "heading " + F(p.heading_change, 0) + " deg (+ left)";

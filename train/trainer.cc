@@ -183,13 +183,14 @@ StepResult RunBatches(tokenizer::TokenizerModel& model, const std::vector<SubBat
     LossTerms terms = ReconstructionLoss(model, out_raw, target, output, *out_rig);
     const torch::Tensor loss = (terms.total + reg) * share;
     if (train) loss.backward();
-    r.loss += loss.item<double>();
+    const double loss_value = loss.item<double>();
+    r.loss += loss_value;
     if (train) {
       r.sub_batches.emplace_back(route.empty() ? (variants != nullptr && variants->corpus != nullptr
                                                       ? variants->corpus->rigs[sb.rig].name
                                                       : std::to_string(sb.rig))
                                                : route,
-                                 loss.item<double>() / share);
+                                 loss_value / share);
     }
     r.jp += terms.joint_position_error * share;
     for (const auto& [k, v] : terms.values) r.parts[k] += v * share;
